@@ -441,6 +441,46 @@ def _fillet(p_prev, p, p_next, r, sagitta):
     return _arc(c, r, a0, a0 + da, sagitta)
 
 
+def chn60_head_arcs(dims_mm: Mapping[str, float] | None = None) -> dict:
+    """Centres and junction angles of the CHN60 head's running-top arcs (mm).
+
+    The crown R300 is centred on the axis with its top at the rail height; R80 is tangent
+    to it at the 60E1 breakpoint; R13 is tangent to R80 and to the 1:20 head side (the
+    construction :func:`build_chn60_outline` draws, shared with the contact profiles of
+    :mod:`highfidelity.profiles`).  Returns the centres ``c1``, ``c2``, ``c3`` (y, z), the
+    polar angles ``a12`` (R300→R80), ``a23`` (R80→R13), ``a3s`` (R13→side) of the right
+    half, the side line's outward ``side_normal`` and the side's height ``z_side`` at the
+    full head width.
+    """
+    d = dict(CHN60_DRAWING_MM)
+    if dims_mm is not None:
+        d.update(dims_mm)
+    H, R1, R2, R3 = d["height"], d["crown_radius_1"], d["crown_radius_2"], d["corner_radius"]
+    yw = d["web_thickness"] / 2.0
+    yh = d["head_width"] / 2.0
+    c1 = np.array([0.0, H - R1])
+    phi1 = np.arcsin(d["crown_breakpoint_1_chord"] / 2.0 / R1)
+    e1 = np.array([np.sin(phi1), np.cos(phi1)])
+    c2 = c1 + (R1 - R2) * e1
+    # head side line through the widest point, leaning inwards 1:20 going up
+    z_side = (H - d["head_height"]) + (yh - yw) * d["head_underside_slope"]
+    nrm = np.array([1.0, d["head_side_slope"]])
+    nrm /= np.linalg.norm(nrm)
+    c_line = nrm @ np.array([yh, z_side])
+    # R13 centre: distance R3 inside the side line and R2 - R3 from the R80 centre
+    tang = np.array([-nrm[1], nrm[0]])
+    p0 = nrm * (c_line - R3)
+    dd = p0 - c2
+    roots = np.roots([1.0, 2.0 * dd @ tang, dd @ dd - (R2 - R3) ** 2]).real
+    c3 = max((p0 + s * tang for s in roots), key=lambda q: q[1])
+    u23 = (c3 - c2) / np.linalg.norm(c3 - c2)
+    return {
+        "c1": c1, "c2": c2, "c3": c3, "r1": R1, "r2": R2, "r3": R3,
+        "a12": float(np.arctan2(e1[1], e1[0])), "a23": float(np.arctan2(u23[1], u23[0])),
+        "a3s": float(np.arctan2(nrm[1], nrm[0])), "side_normal": nrm, "z_side": z_side,
+    }
+
+
 def build_chn60_outline(dims_mm: Mapping[str, float] | None = None, *, sagitta_mm: float = 0.002) -> np.ndarray:
     """Construct the CHN60 outline from drawing dimensions (the generator of the CSV).
 
@@ -470,30 +510,14 @@ def build_chn60_outline(dims_mm: Mapping[str, float] | None = None, *, sagitta_m
             raise ParameterError(f"build_chn60_outline: unknown dimension(s) {sorted(unknown)}")
         d.update(dims_mm)
     step = float(sagitta_mm)
+    arcs = chn60_head_arcs(d)
     H, R1, R2, R3 = d["height"], d["crown_radius_1"], d["crown_radius_2"], d["corner_radius"]
     yw = d["web_thickness"] / 2.0
     yh = d["head_width"] / 2.0
     yf = d["foot_width"] / 2.0
-    # crown R300 -> R80 at the breakpoint
-    c1 = np.array([0.0, H - R1])
-    phi1 = np.arcsin(d["crown_breakpoint_1_chord"] / 2.0 / R1)
-    e1 = np.array([np.sin(phi1), np.cos(phi1)])
-    c2 = c1 + (R1 - R2) * e1
-    # head side line through the widest point, leaning inwards 1:20 going up
-    z_side = (H - d["head_height"]) + (yh - yw) * d["head_underside_slope"]
-    nrm = np.array([1.0, d["head_side_slope"]])
-    nrm /= np.linalg.norm(nrm)
-    c_line = nrm @ np.array([yh, z_side])
-    # R13 centre: distance R3 inside the side line and R2 - R3 from the R80 centre
-    tang = np.array([-nrm[1], nrm[0]])
-    p0 = nrm * (c_line - R3)
-    dd = p0 - c2
-    roots = np.roots([1.0, 2.0 * dd @ tang, dd @ dd - (R2 - R3) ** 2]).real
-    c3 = max((p0 + s * tang for s in roots), key=lambda q: q[1])
-    u23 = (c3 - c2) / np.linalg.norm(c3 - c2)
-    a12 = np.arctan2(e1[1], e1[0])
-    a23 = np.arctan2(u23[1], u23[0])
-    a3s = np.arctan2(nrm[1], nrm[0])
+    c1, c2, c3, nrm = arcs["c1"], arcs["c2"], arcs["c3"], arcs["side_normal"]
+    a12, a23, a3s = arcs["a12"], arcs["a23"], arcs["a3s"]
+    z_side = arcs["z_side"]
     crown = [
         _arc(c1, R1, np.pi / 2.0, a12, step),
         _arc(c2, R2, a12, a23, step)[1:],

@@ -146,7 +146,7 @@ def _cmd_simulate(args) -> int:
     import time
 
     from .case import Case
-    from .simulate import SimulationError, simulate
+    from .simulate import SimulationError, SolverSettings, simulate
 
     sets = parse_sets(args.set)
     if args.speed_kmh is not None:
@@ -156,7 +156,8 @@ def _cmd_simulate(args) -> int:
     case = Case.nominal(args.vehicle, **sets)
     t0 = time.perf_counter()
     try:
-        passage = simulate(case, load_turnout(args.turnout))
+        passage = simulate(case, load_turnout(args.turnout),
+                           SolverSettings(contact_model=args.contact_model))
     except SimulationError as exc:
         print(f"frog: simulation failed: {exc}", file=sys.stderr)
         return 1
@@ -179,9 +180,52 @@ def _cmd_simulate(args) -> int:
           f"{summary['wall_s']:.2f} s")
     print(f"  max peak rail-bottom stress {summary['max_peak_stress_mpa']:.1f} MPa at "
           f"x = {summary['critical_section_m']:.2f} m of the point rail")
+    start = summary["transfer_start_x_m"]
+    print(f"  peak wheel load {summary['peak_wheel_load_factor']:.2f} x static, longest wheel "
+          f"flight {summary['max_wheel_flight_ms']:.1f} ms, point rail takes the leading wheel at "
+          + (f"x = {start:.2f} m" if start is not None else "no x (never)"))
     print(f"  passage: {summary['passage_file']}")
     for path in summary["figures"].values():
         print(f"  figure:  {path}")
+    return 0
+
+
+def _add_contact_model_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--contact-model", choices=("profile", "cone"), default="profile",
+                   help="profile (default): the vehicle's real wheel profile (LMA / LM) on the "
+                        "real rail heads; cone: conical treads, the simplification to compare")
+
+
+def _cmd_geometry(args) -> int:
+    from .frog_geometry import frog_geometry
+
+    turnout = load_turnout(args.turnout)
+    out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{args.vehicle}"
+    result = frog_geometry(args.vehicle, turnout)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    from .plots import plot_geometry
+
+    result["figures"] = plot_geometry(result, out_dir)
+    from .params import atomic_write_text
+
+    atomic_write_text(out_dir / "geometry.json", json.dumps(result, indent=2, allow_nan=False))
+    if args.json:
+        print_json(result)
+        return 0
+
+    def at(key):
+        v = result[key]
+        return "none" if v is None else f"{v:.3f} m"
+
+    print(f"{args.vehicle}: {result['wheel_profile']} wheel over the frog (rigid, unloaded)")
+    print(f"  transfer starts at x = {at('transfer_start_x_m')} (top width "
+          f"{result['transfer_start_top_width_mm']} mm), ends at x = {at('transfer_end_x_m')} "
+          f"(top width {result['transfer_end_top_width_mm']} mm)")
+    print(f"  wheel path: lowest {min(result['wheel_path_mm']):.2f} mm, largest slope change "
+          f"{result['largest_slope_change_mrad']:.2f} mrad at x = {result['largest_slope_change_x_m']:.2f} m")
+    print(f"  plain track: equivalent conicity {result['equivalent_conicity']:.4f} at 3 mm amplitude")
+    for path in result["figures"].values():
+        print(f"  figure: {path}")
     return 0
 
 
@@ -222,9 +266,21 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write passage.npz, summary.json and PNG plots here "
                         "(default out/simulate-VEHICLE)")
+    _add_contact_model_arg(p)
     _add_turnout_arg(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_simulate)
+
+    p = sub.add_parser("geometry", help="the frog's contact geometry: rigid wheel path, load "
+                                        "transfer, conicity (real wheel and rail profiles)")
+    p.add_argument("--vehicle", choices=("passenger", "freight"), default="passenger",
+                   help="whose wheel profile (default passenger: LMA; freight: LM)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write geometry.json, wheel_path.png and contact_points.png here "
+                        "(default out/geometry-VEHICLE)")
+    _add_turnout_arg(p)
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(handler=_cmd_geometry)
 
     from .design import add_design_command
 

@@ -5,8 +5,8 @@ A dataset directory holds
 * ``cases.parquet`` — one row per successful case: ``case_id``, the 7 inputs (columns named
   as :data:`highfidelity.inputs.INPUT_NAMES`), ``peak_stress_mpa`` and ``min_stress_mpa``
   (lists, one value per output section), the rainflow cycles per section as nested lists
-  ``cycles_ranges_mpa``, ``cycles_means_mpa``, ``cycles_counts`` (section → cycles), and
-  ``wall_s``;
+  ``cycles_ranges_mpa``, ``cycles_means_mpa``, ``cycles_counts`` (section → cycles), the
+  passage diagnostics :data:`DIAGNOSTIC_COLUMNS` and ``wall_s``;
 * ``failures.parquet`` — cases that produced no valid data: ``case_id``, inputs, ``reason``;
 * ``manifest.json`` — format version, the design (method, n, seed, coverage), solver
   version, turnout, vehicle and solver settings, the output ``sections_m``, timing, the
@@ -65,6 +65,8 @@ class Dataset:
     cycles: list
     wall_s: np.ndarray
     failures: list[dict]
+    #: per case: max_wheel_flight_ms, peak_wheel_load_factor, transfer_start_x_m (NaN: never)
+    diagnostics: dict[str, np.ndarray] | None = None
 
     @property
     def vehicle(self) -> str:
@@ -78,8 +80,11 @@ class Dataset:
         return int(self.case_ids.size)
 
 
+#: Per-passage diagnostics (issue 11), one number per case (transfer_start_x_m is null
+#: where the point rail never takes the leading wheel).
+DIAGNOSTIC_COLUMNS = ("max_wheel_flight_ms", "peak_wheel_load_factor", "transfer_start_x_m")
 _CASE_COLUMNS = ("case_id", *INPUT_NAMES, "peak_stress_mpa", "min_stress_mpa", "cycles_ranges_mpa",
-                 "cycles_means_mpa", "cycles_counts", "wall_s")
+                 "cycles_means_mpa", "cycles_counts", *DIAGNOSTIC_COLUMNS, "wall_s")
 _FAILURE_COLUMNS = ("case_id", *INPUT_NAMES, "reason")
 
 
@@ -235,4 +240,6 @@ def load_dataset(directory: str | Path) -> Dataset:
         path=d, manifest=manifest, case_ids=case_ids, inputs=inputs,
         peak_stress_mpa=peak, min_stress_mpa=low, sections_m=sections, cycles=cycles,
         wall_s=np.asarray(cases["wall_s"], dtype=float), failures=fails,
+        diagnostics={c: np.array([np.nan if v is None else v for v in cases[c]], dtype=float)
+                     for c in DIAGNOSTIC_COLUMNS},
     )

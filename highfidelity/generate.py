@@ -50,7 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from .dataset import MANIFEST_FILE, atomic_write_text, load_dataset, sha256_file, write_dataset
+from .dataset import (DIAGNOSTIC_COLUMNS, MANIFEST_FILE, atomic_write_text, load_dataset, sha256_file,
+                      write_dataset)
 from .inputs import INPUT_NAMES
 from .params import ParameterError, check_number, did_you_mean, read_toml
 
@@ -130,6 +131,7 @@ def run_case(case: dict[str, Any], vehicle: str, turnout_json: str, settings_jso
         "cycles_ranges_mpa": [c[0].tolist() for c in cycles],
         "cycles_means_mpa": [c[1].tolist() for c in cycles],
         "cycles_counts": [c[2].tolist() for c in cycles],
+        **passage.diagnostics(),
         "sections_m": passage.section_x_m[:nh].tolist(),
         "dt_s": float(passage.meta["dt_s"]), "steps": int(passage.meta["steps"]),
         "wall_s": float(passage.meta["wall_s"]),
@@ -147,7 +149,8 @@ def _part_schema():
     fields = [("case_id", pa.int64()), *[(n, f64) for n in INPUT_NAMES],
               ("peak_stress_mpa", lst), ("min_stress_mpa", lst),
               ("cycles_ranges_mpa", pa.list_(lst)), ("cycles_means_mpa", pa.list_(lst)),
-              ("cycles_counts", pa.list_(lst)), ("sections_m", lst), ("dt_s", f64),
+              ("cycles_counts", pa.list_(lst)), *[(n, f64) for n in DIAGNOSTIC_COLUMNS],
+              ("sections_m", lst), ("dt_s", f64),
               ("steps", pa.int64()), ("wall_s", f64), ("cpu_s", f64), ("task_s", f64), ("build_s", f64),
               ("worker", pa.string())]
     return pa.schema(fields)
@@ -312,11 +315,12 @@ def _open_client(scheduler: str | None, workers: int | None):
 
 
 def _run_info(design_path: Path, df, meta, turnout, settings, cycle_floor_mpa: float) -> dict[str, Any]:
-    from . import __version__
+    from . import __version__, solver_source_digest
 
     return {
         "format": RUN_FORMAT, "design_file": str(design_path), "design_digest": _design_digest(df),
         "vehicle": meta["vehicle"], "n_design": int(len(df)), "solver_version": __version__,
+        "solver_source_sha256": solver_source_digest(),
         "turnout": turnout.to_dict(), "settings": _settings_dict(settings),
         "cycle_floor_mpa": cycle_floor_mpa,
     }
@@ -330,8 +334,8 @@ def _check_run_file(out: Path, info: dict[str, Any]) -> dict[str, Any]:
             old = json.loads(path.read_text())
         except ValueError:
             raise ParameterError(f"{path}: not valid JSON (damaged); use a new --out") from None
-        for key in ("format", "design_digest", "vehicle", "solver_version", "turnout", "settings",
-                    "cycle_floor_mpa"):
+        for key in ("format", "design_digest", "vehicle", "solver_version", "solver_source_sha256",
+                    "turnout", "settings", "cycle_floor_mpa"):
             if json.dumps(old.get(key), sort_keys=True) != json.dumps(info[key], sort_keys=True):
                 raise ParameterError(
                     f"out {out}: holds a run with a different {key} than this one; "
@@ -403,6 +407,7 @@ def _consolidate(out: Path, design_path: Path, df, meta, run_info, ok, failed, t
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": command,
         "solver_version": run_info["solver_version"],
+        "solver_source_sha256": run_info["solver_source_sha256"],
         "design": {**design_meta, "file": design_path.name, "sha256": sha256_file(design_path),
                    "digest": run_info["design_digest"], "n_design": int(len(df)),
                    "coverage": design_coverage(df, meta["vehicle"])},
@@ -420,6 +425,10 @@ def _consolidate(out: Path, design_path: Path, df, meta, run_info, ok, failed, t
             "cycles_ranges_mpa": "rainflow (ASTM E1049-85) cycle ranges per section, MPa",
             "cycles_means_mpa": "rainflow cycle means per section, MPa",
             "cycles_counts": "rainflow cycle counts per section (1 full, 0.5 half cycle)",
+            "max_wheel_flight_ms": "longest time any wheel was off every rail, ms",
+            "peak_wheel_load_factor": "largest vertical load on a frog-side rail / static wheel load",
+            "transfer_start_x_m": "x where the point rail first carries 5 % of the leading "
+                                  "frog-side wheel's static load (null: never)",
             "wall_s": "solver wall time of the case, s",
         },
         "timing": {"wall_s": _timing([r["wall_s"] for r in rows]),
@@ -428,7 +437,8 @@ def _consolidate(out: Path, design_path: Path, df, meta, run_info, ok, failed, t
         "sessions": run_info.get("sessions", []),
     }
     data_rows = [{k: r[k] for k in ("case_id", *INPUT_NAMES, "peak_stress_mpa", "min_stress_mpa",
-                                    "cycles_ranges_mpa", "cycles_means_mpa", "cycles_counts", "wall_s")}
+                                    "cycles_ranges_mpa", "cycles_means_mpa", "cycles_counts",
+                                    *DIAGNOSTIC_COLUMNS, "wall_s")}
                  for r in rows]
     path = write_dataset(out, data_rows, failures, manifest)
     load_dataset(out)  # what was written must load

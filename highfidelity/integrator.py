@@ -28,9 +28,10 @@ from numba import njit
 
 from .beam import hermite_shape
 from .contact import fastsim, hertz_force
+from .stress import fixed_end_moment_kernel
 
 __all__ = [
-    "ZHAI_PSI", "ZHAI_PHI", "TrackArrays", "VehicleArrays", "ContactArrays", "StressArrays",
+    "ZHAI_PSI", "ZHAI_PHI", "CONTACT_CONE", "CONTACT_PROFILE", "TrackArrays", "VehicleArrays", "ContactArrays", "StressArrays",
     "SimSettings", "Outputs", "zhai_predict", "integrate_linear", "run_coupled",
     "STATUS_OK", "STATUS_NONFINITE", "STATUS_DIVERGED", "STATUS_CONTACT_LOST", "STATUS_TEXT",
 ]
@@ -69,19 +70,37 @@ class VehicleArrays(NamedTuple):
     q_static: np.ndarray  # (42,) static equilibrium (divergence is measured from it)
     axle_x: np.ndarray  # (4,) axle offsets from the car body centre, m
     wheel_radius: float
-    conicity: float
+    conicity: float  # the conical-tread contact model only
     tape_half: float
     speed: float  # m/s
     mu: float
     shear_modulus: float  # combined wheel/rail G for FASTSIM, Pa
 
 
+#: Contact models of :class:`ContactArrays` (``model``).
+CONTACT_CONE = 0
+CONTACT_PROFILE = 1
+
+
 class ContactArrays(NamedTuple):
     """Contact candidates (wheel × rail it can touch) and the rails' tabulated geometry.
 
     Rails used by contact are numbered 0..nr-1; node arrays are concatenated with
-    offsets.  Geometry is tabulated on a uniform grid per rail (``g_x0``, ``g_dx``).
+    offsets.  Two contact models share the layout (``model``):
+
+    * ``CONTACT_CONE`` (:mod:`highfidelity.contact_cone`): a conical tread on crowned
+      rail tops; per rail a 1-D table on a uniform x grid (``g_x0``, ``g_dx``, ``g_nx``
+      stations) of the contact line ``g_yline`` and the top lowering ``g_lower``;
+      ``g_ny`` = 1.
+    * ``CONTACT_PROFILE`` (:mod:`highfidelity.contact_geometry`): real wheel and rail
+      profiles; per rail a 2-D table over x and the wheelset's lateral displacement
+      relative to the rail (``g_y0``, ``g_dy``, ``g_ny`` values), row-major from ``g_off``:
+      unloaded gap ``g_gap``, contact offset ``g_yc``, slope ``g_tan``, rolling radius
+      ``g_rad``.
+    The Hertz and Kalker constants (``g_ch`` … ``g_c23``) follow the model's layout.
+    Arrays a model does not use hold one dummy value.
     """
+    model: int
     cand_ws: np.ndarray  # (nc,) wheelset 0..3
     cand_side: np.ndarray  # (nc,) +1 right (frog side), -1 left
     cand_rail: np.ndarray  # (nc,) contact-rail index
@@ -91,12 +110,19 @@ class ContactArrays(NamedTuple):
     vdofs: np.ndarray  # (sum nodes, 2) w, theta
     ldofs: np.ndarray  # (sum nodes, 2) v, psi
     g_off: np.ndarray  # (nr,)
-    g_n: np.ndarray  # (nr,)
+    g_nx: np.ndarray  # (nr,)
     g_x0: np.ndarray  # (nr,)
     g_dx: float
-    g_yline: np.ndarray  # lateral position of the contact line, m
-    g_lower: np.ndarray  # rail top below the reference level (z down), m
-    g_ch: np.ndarray  # Hertz constant N = c δ^1.5
+    g_ny: int
+    g_y0: float
+    g_dy: float
+    g_yline: np.ndarray  # cone: lateral position of the contact line, m
+    g_lower: np.ndarray  # cone: rail top below the reference level (z down), m
+    g_gap: np.ndarray  # profile: unloaded vertical gap, m
+    g_yc: np.ndarray  # profile: contact's lateral offset from the wheelset centre, m
+    g_tan: np.ndarray  # profile: rail-surface slope dz_up/dy at the contact (track frame)
+    g_rad: np.ndarray  # profile: wheel rolling radius at the contact, m
+    g_ch: np.ndarray  # Hertz constant N = c δ_n^1.5
     g_a1: np.ndarray  # longitudinal semi-axis per N^(1/3)
     g_b1: np.ndarray  # lateral semi-axis per N^(1/3)
     g_c11: np.ndarray
@@ -109,6 +135,11 @@ class ContactArrays(NamedTuple):
 class StressArrays(NamedTuple):
     dofs: np.ndarray  # (ns, nd)
     coefs: np.ndarray  # (ns, nd) σ = Σ coef·u[dof]
+    load_rail: int  # contact-rail index whose wheel loads enter the sections' elements
+    elem_x0: np.ndarray  # (ns,) element start x; elem_len 0 = no load term
+    elem_len: np.ndarray
+    local_x: np.ndarray  # (ns,) section's distance from the element start
+    z_over_i: np.ndarray  # (ns,) z/I at the section, 1/m³
 
 
 class SimSettings(NamedTuple):
@@ -224,27 +255,64 @@ def _interp(table, off, n, x0, dx, x):
 
 
 @njit(cache=True)
+def _table_weights(cont, r, x, y):
+    """Offset of the lower-left grid node and bilinear weights for rail r at (x, y)."""
+    nx = cont.g_nx[r]
+    ny = cont.g_ny
+    sx = (x - cont.g_x0[r]) / cont.g_dx
+    if sx < 0.0:
+        sx = 0.0
+    if sx > nx - 1.0:
+        sx = nx - 1.0
+    i = int(sx)
+    if i > nx - 2:
+        i = nx - 2
+    tx = sx - i
+    sy = (y - cont.g_y0) / cont.g_dy
+    if sy < 0.0:
+        sy = 0.0
+    if sy > ny - 1.0:
+        sy = ny - 1.0
+    j = int(sy)
+    if j > ny - 2:
+        j = ny - 2
+    ty = sy - j
+    return cont.g_off[r] + i * ny + j, tx, ty
+
+
+@njit(cache=True)
+def _lookup(table, k, ny, tx, ty):
+    return ((1.0 - tx) * ((1.0 - ty) * table[k] + ty * table[k + 1])
+            + tx * ((1.0 - ty) * table[k + ny] + ty * table[k + ny + 1]))
+
+
+@njit(cache=True)
 def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
                    tang, update_tangential):
     """Wheel–rail contact forces of every candidate, added to ft (track) and fv (vehicle).
 
-    Normal: Hertz N = c_H δ^1.5 with δ the penetration of the wheel's conical tread into
-    the rail top (z down): δ = z_ws + φ_ws·y_c − λ·s − w_rail − lowering, where y_c is
-    the contact's lateral offset from the wheelset centre and s its outward distance
-    from the tape circle (rolling radius r = r0 − λ s).  The normal force's lateral
-    component on a cone, λN, pushes each wheel toward the track centre.
-    Tangential: FASTSIM with creepages from the wheelset motion (rail velocities are
-    neglected in the creepages), refreshed every ``tangential_every`` steps (kept in
-    ``tang``: Fx, Fy, Mz per candidate) — creep-force time constants are milliseconds.
+    Profile model: geometry from the tables of :mod:`highfidelity.contact_geometry`,
+    looked up at the wheel's x and the wheelset's lateral displacement relative to the
+    rail, y_rel = y_ws − v_rail: the unloaded gap g, the contact's lateral offset y_c, the
+    rail-surface slope tan γ and the rolling radius r.
+    Cone model (:mod:`highfidelity.contact_cone`): g = λ s + lowering with s the contact
+    line's outward distance from the tape circle, γ small (N vertical, λN lateral).
+    Normal: vertical penetration δ_z = z_ws + φ_ws·y_c − w_rail − g (z down), normal
+    approach δ_z cos γ, Hertz N = c_H (δ_z cos γ)^1.5 along the surface normal: on the
+    wheel (−N sin γ) laterally and N cos γ upward.
+    Tangential: FASTSIM in the contact plane with creepages from the wheelset motion
+    (rail velocities neglected), spin ψ̇/V·cos γ − sin γ / r, refreshed every
+    ``tangential_every`` steps (kept in ``tang``: Fx, Fy, Mz per candidate) — creep-force
+    time constants are milliseconds.
     """
     V = veh.speed
     r0 = veh.wheel_radius
-    lam = veh.conicity
     nc = cont.cand_ws.size
     for c in range(nc):
         w = cont.cand_ws[c]
-        side = cont.cand_side[c]
         r = cont.cand_rail[c]
+        side = cont.cand_side[c]
+        ny = cont.g_ny
         b = 6 * (3 + w)
         xc = sim.x_ref0 + V * t + veh.axle_x[w] + q[b]
         normal_out[c] = 0.0
@@ -265,46 +333,74 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
                + hsh[2] * u[cont.vdofs[i0 + 1, 0]] + hsh[3] * u[cont.vdofs[i0 + 1, 1]])
         v_r = (hsh[0] * u[cont.ldofs[i0, 0]] + hsh[1] * u[cont.ldofs[i0, 1]]
                + hsh[2] * u[cont.ldofs[i0 + 1, 0]] + hsh[3] * u[cont.ldofs[i0 + 1, 1]])
-        go = cont.g_off[r]
-        gn = cont.g_n[r]
-        gx0 = cont.g_x0[r]
-        dx = cont.g_dx
-        y_line = _interp(cont.g_yline, go, gn, gx0, dx, xc)
-        lower = _interp(cont.g_lower, go, gn, gx0, dx, xc)
         y_ws = q[b + 1]
         z_ws = q[b + 2]
         roll = q[b + 3]
         yaw = q[b + 5]
-        y_c = y_line + v_r - y_ws
-        s = side * y_c - veh.tape_half
-        r_j = r0 - lam * s
-        delta = z_ws + roll * y_c - lam * s - w_r - lower
-        ch = _interp(cont.g_ch, go, gn, gx0, dx, xc)
-        n_force = hertz_force(delta, ch)
-        if n_force <= 0.0:
+        go = cont.g_off[r]
+        gn = cont.g_nx[r]
+        gx0 = cont.g_x0[r]
+        if cont.model == CONTACT_CONE:
+            y_c = _interp(cont.g_yline, go, gn, gx0, cont.g_dx, xc) + v_r - y_ws
+            s_out = side * y_c - veh.tape_half
+            r_j = r0 - veh.conicity * s_out
+            delta = (z_ws + roll * y_c - veh.conicity * s_out - w_r
+                     - _interp(cont.g_lower, go, gn, gx0, cont.g_dx, xc))
+            cos_g = 1.0
+            sin_g = side * veh.conicity  # the cone's normal pushes toward the track centre
+            tilt = 0.0  # N vertical, its lateral component λN (small-angle cone)
+            k = 0
+            tx = 0.0
+            ty = 0.0
+            ny = 1
+            dn = delta
+        else:
+            k, tx, ty = _table_weights(cont, r, xc, y_ws - v_r)
+            y_c = _lookup(cont.g_yc, k, ny, tx, ty)
+            delta = z_ws + roll * y_c - w_r - _lookup(cont.g_gap, k, ny, tx, ty)
+            tg = _lookup(cont.g_tan, k, ny, tx, ty)
+            cos_g = 1.0 / np.sqrt(1.0 + tg * tg)
+            sin_g = tg * cos_g
+            tilt = 1.0
+            r_j = _lookup(cont.g_rad, k, ny, tx, ty)
+            dn = delta * cos_g
+        if delta <= 0.0:
             tang[c, 0] = 0.0
             tang[c, 1] = 0.0
             tang[c, 2] = 0.0
             continue
+        if cont.model == CONTACT_CONE:
+            ch = _interp(cont.g_ch, go, gn, gx0, cont.g_dx, xc)
+        else:
+            ch = _lookup(cont.g_ch, k, ny, tx, ty)
+        n_force = hertz_force(dn, ch)
         if update_tangential:
             cube = n_force ** (1.0 / 3.0)
-            a_ax = _interp(cont.g_a1, go, gn, gx0, dx, xc) * cube
-            b_ax = _interp(cont.g_b1, go, gn, gx0, dx, xc) * cube
+            if cont.model == CONTACT_CONE:
+                a_ax = _interp(cont.g_a1, go, gn, gx0, cont.g_dx, xc) * cube
+                b_ax = _interp(cont.g_b1, go, gn, gx0, cont.g_dx, xc) * cube
+                c11 = _interp(cont.g_c11, go, gn, gx0, cont.g_dx, xc)
+                c22 = _interp(cont.g_c22, go, gn, gx0, cont.g_dx, xc)
+                c23 = _interp(cont.g_c23, go, gn, gx0, cont.g_dx, xc)
+            else:
+                a_ax = _lookup(cont.g_a1, k, ny, tx, ty) * cube
+                b_ax = _lookup(cont.g_b1, k, ny, tx, ty) * cube
+                c11 = _lookup(cont.g_c11, k, ny, tx, ty)
+                c22 = _lookup(cont.g_c22, k, ny, tx, ty)
+                c23 = _lookup(cont.g_c23, k, ny, tx, ty)
             xi_c = (V * (1.0 - r_j / r0) + qd[b] + qd[b + 4] * r_j - qd[b + 5] * y_c) / V
-            eta_c = (qd[b + 1] - r_j * qd[b + 3]) / V - yaw
-            spin = qd[b + 5] / V - side * lam / r_j
+            eta_c = ((qd[b + 1] - r_j * qd[b + 3]) / V - yaw) * cos_g
+            spin = qd[b + 5] / V * cos_g - sin_g / r_j
             fx, fy, mz = fastsim(a_ax, b_ax, xi_c, eta_c, spin, veh.mu * n_force,
-                                 veh.shear_modulus,
-                                 _interp(cont.g_c11, go, gn, gx0, dx, xc),
-                                 _interp(cont.g_c22, go, gn, gx0, dx, xc),
-                                 _interp(cont.g_c23, go, gn, gx0, dx, xc),
+                                 veh.shear_modulus, c11, c22, c23,
                                  sim.fastsim_nx, sim.fastsim_ny)
             tang[c, 0] = fx
             tang[c, 1] = fy
             tang[c, 2] = mz
         fx = tang[c, 0]
-        fy = tang[c, 1] - side * lam * n_force  # conical-tread normal component
-        fz = -n_force  # on the wheel, upward
+        # normal force along the surface normal, creep force in the tilted contact plane
+        fy = tang[c, 1] * cos_g - n_force * sin_g
+        fz = -(n_force * cos_g + tilt * tang[c, 1] * sin_g)  # on the wheel, z down
         # forces and moments on the wheelset about its centre; r = (0, y_c, r_j)
         fv[b] += fx
         fv[b + 1] += fy
@@ -312,13 +408,13 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
         fv[b + 3] += y_c * fz - r_j * fy
         fv[b + 4] += r_j * fx
         fv[b + 5] += -y_c * fx + tang[c, 2]
-        # reactions on the rail: vertical N down, lateral −fy
-        for k in range(2):
-            ft[cont.vdofs[i0, k]] += n_force * hsh[k]
-            ft[cont.vdofs[i0 + 1, k]] += n_force * hsh[2 + k]
-            ft[cont.ldofs[i0, k]] -= fy * hsh[k]
-            ft[cont.ldofs[i0 + 1, k]] -= fy * hsh[2 + k]
-        normal_out[c] = n_force
+        # reactions on the rail: vertical −fz (down), lateral −fy
+        for kk in range(2):
+            ft[cont.vdofs[i0, kk]] -= fz * hsh[kk]
+            ft[cont.vdofs[i0 + 1, kk]] -= fz * hsh[2 + kk]
+            ft[cont.ldofs[i0, kk]] -= fy * hsh[kk]
+            ft[cont.ldofs[i0 + 1, kk]] -= fy * hsh[2 + kk]
+        normal_out[c] = -fz  # the vertical wheel load carried by this rail
         lateral_out[c] = fy
 
 
@@ -383,6 +479,7 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
     tang = np.zeros((nc, 3))
     lost = np.zeros(8, dtype=np.int64)
     wheel_n = np.zeros(8)
+    wx = np.zeros(nc)
     for s in range(ns):
         out.peak_max[s] = -np.inf
         out.peak_min[s] = np.inf
@@ -400,10 +497,21 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
                            tang, step % sim.tangential_every == 0)
         # stresses: peaks every step
         recording = step % sim.record_every == 0 and rec < out.time.size
+        for c in range(nc):
+            wx[c] = sim.x_ref0 + veh.speed * t + veh.axle_x[cont.cand_ws[c]] + q[6 * (3 + cont.cand_ws[c])]
         for s in range(ns):
             sig = 0.0
             for j in range(stress.dofs.shape[1]):
                 sig += stress.coefs[s, j] * u[stress.dofs[s, j]]
+            le = stress.elem_len[s]
+            if le > 0.0:
+                # wheels standing on this section's element: their moment (statics)
+                for c in range(nc):
+                    if cont.cand_rail[c] == stress.load_rail and normal[c] > 0.0:
+                        a = wx[c] - stress.elem_x0[s]
+                        if a >= 0.0 and a < le:
+                            sig += (stress.z_over_i[s] * normal[c]
+                                    * fixed_end_moment_kernel(stress.local_x[s], a, le))
             if sig > out.peak_max[s]:
                 out.peak_max[s] = sig
             if sig < out.peak_min[s]:

@@ -100,11 +100,35 @@ class Passage:
             "peak_stress_mpa": self.peak_stress_mpa[point].round(3).tolist(),
             "critical_section_m": self.critical_section_m,
             "max_peak_stress_mpa": float(self.peak_stress_mpa[self.critical_index]),
+            **self.diagnostics(),
+            "contact_model": m.get("settings", {}).get("contact_model", "cone"),
             "dofs": m["dofs"],
             "steps": m["steps"],
             "dt_s": m["dt_s"],
             "wall_s": m["wall_s"],
             "solver_version": m["solver_version"],
+        }
+
+    def diagnostics(self) -> dict[str, float | None]:
+        """What an engineer checks first (issue 11): the longest wheel flight (ms), the
+        peak wheel-load factor (largest load on a frog-side rail ÷ the static wheel load
+        of the static equilibrium, mean of the 8 wheels) and where the point rail starts
+        to carry the leading frog-side wheel (first x where its point-rail load exceeds
+        5 % of the static wheel load; None if it never does)."""
+        labels = [str(v) for v in self.contact_labels]
+        static_kn = float(np.mean(self.meta["static_wheel_loads_kn"]))
+        frog = [i for i, lab in enumerate(labels) if "-right-" in lab]
+        peak = float(self.normal_force_kn[:, frog].max()) if frog else 0.0
+        start = None
+        if "axle1-right-point" in labels:
+            n = self.normal_force_kn[:, labels.index("axle1-right-point")]
+            hit = np.flatnonzero(n > 0.05 * static_kn)
+            if hit.size:
+                start = round(float(self.axle_x_m[hit[0], 0]), 4)
+        return {
+            "max_wheel_flight_ms": float(self.meta.get("max_wheel_flight_ms", 0.0)),
+            "peak_wheel_load_factor": round(peak / static_kn, 4),
+            "transfer_start_x_m": start,
         }
 
     # ------------------------------------------------------------------- I/O --

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_passage", "plot_static"]
+__all__ = ["plot_passage", "plot_static", "plot_geometry"]
 
 
 def _plt():
@@ -103,3 +103,47 @@ def plot_static(result, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_geometry(result: dict, out_dir: str | Path) -> dict[str, str]:
+    """``wheel_path.png`` (rigid path of the frog-side wheel and the two rails' gaps) and
+    ``contact_points.png`` (lateral contact positions on wing and point rail) of
+    :func:`highfidelity.frog_geometry.frog_geometry`."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    x = np.asarray(result["x_m"])
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for key, lab, st in (("wheel_path_mm", "wheel path, centred", "-"),
+                         ("wheel_path_minus3mm_mm", "wheel path, y = −3 mm", ":"),
+                         ("wheel_path_plus3mm_mm", "wheel path, y = +3 mm", "--")):
+        ax.plot(x, result[key], st, label=lab)
+    ax.plot(x, -np.asarray(result["wing_gap_mm"]), color="0.6", lw=0.8, label="wing rail (−gap)")
+    pg = np.array([np.nan if v is None else -v for v in result["point_gap_mm"]])
+    ax.plot(x, pg, color="0.3", lw=0.8, label="point rail (−gap)")
+    for k in ("transfer_start_x_m", "transfer_end_x_m"):
+        if result[k] is not None:
+            ax.axvline(result[k], color="r", lw=0.6)
+    ax.set_ylim(min(-4.0, float(np.nanmin(result["wheel_path_mm"])) - 0.5), 1.0)
+    ax.set_xlabel("x from the point-rail tip [m]")
+    ax.set_ylabel("height relative to plain track [mm]")
+    ax.set_title(f"{result['vehicle']} ({result['wheel_profile']}): rigid wheel path over the frog")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    p1 = out / "wheel_path.png"
+    fig.savefig(p1, dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(x, np.asarray(result["wing_contact_y_m"]) * 1e3, label="on the wing rail")
+    ax.plot(x, np.asarray(result["point_contact_y_m"]) * 1e3, label="on the point rail")
+    ax.set_xlabel("x from the point-rail tip [m]")
+    ax.set_ylabel("contact point, lateral from the wheelset centre [mm]")
+    ax.set_title("contact points of the centred frog-side wheel")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    p2 = out / "contact_points.png"
+    fig.savefig(p2, dpi=110)
+    plt.close(fig)
+    return {"wheel_path": str(p1), "contact_points": str(p2)}

@@ -66,6 +66,9 @@ TABLE_FIELDS: tuple[str, ...] = (
     "foot_width_m",
 )
 _SCALAR_FIELDS: tuple[str, ...] = ("crossing_number", "tip_offset_m", "head_planing_bottom_z_m")
+#: How tables are interpolated between stations: "pchip" (shape-preserving C¹ cubic, the
+#: default for drawing data) or "linear" (the estimating rules, which are linear).
+INTERPOLATIONS = ("pchip", "linear")
 _TABLE_DOC = {
     "x_m": "stations from the actual tip of the point rail (m), strictly increasing",
     "top_width_m": "running-top width (m)",
@@ -112,9 +115,13 @@ class PointRailGeometry:
     tip_offset_m: float = 0.18
     head_planing_bottom_z_m: float = 0.1275
     base_outline_m: np.ndarray | None = None
+    interpolation: str = "pchip"
 
     # ---------------------------------------------------------------- validation
     def __post_init__(self) -> None:
+        if self.interpolation not in INTERPOLATIONS:
+            raise ParameterError(f"point_rail.interpolation: {self.interpolation!r} is not one of "
+                                 f"{list(INTERPOLATIONS)}{did_you_mean(self.interpolation, INTERPOLATIONS)}")
         n = None
         for name in TABLE_FIELDS:
             arr = self._table(name, getattr(self, name))
@@ -246,7 +253,7 @@ class PointRailGeometry:
             top_crown_radius_m=np.full_like(x, crown_radius_m), head_width_m=np.round(top, 12),
             head_cut_m=np.round(low, 12), foot_width_m=np.round(foot, 12),
             crossing_number=n, tip_offset_m=round(tip_offset, 12),
-            head_planing_bottom_z_m=head_planing_bottom_z_m,
+            head_planing_bottom_z_m=head_planing_bottom_z_m, interpolation="linear",
         )
 
     @classmethod
@@ -287,7 +294,7 @@ class PointRailGeometry:
         if "point_rail" not in data:
             raise ParameterError("missing table [point_rail]")
         pr = data["point_rail"]
-        allowed = set(_SCALAR_FIELDS) | {"stations", "base_outline"}
+        allowed = set(_SCALAR_FIELDS) | {"stations", "base_outline", "interpolation"}
         for key in pr:
             if key not in allowed:
                 raise ParameterError(f"point_rail: unknown key {key!r}{did_you_mean(key, sorted(allowed))}")
@@ -316,10 +323,12 @@ class PointRailGeometry:
             **{k: st[k] for k in TABLE_FIELDS},
             **{k: pr[k] for k in _SCALAR_FIELDS},
             base_outline_m=base,
+            interpolation=pr.get("interpolation", "pchip"),
         )
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {k: float(getattr(self, k)) for k in _SCALAR_FIELDS}
+        out["interpolation"] = self.interpolation
         out["stations"] = {k: [float(v) for v in getattr(self, k)] for k in TABLE_FIELDS}
         if self.base_outline_m is not None:
             out["base_outline"] = {"y_m": [float(v) for v in self._base[:, 0]],
@@ -355,10 +364,37 @@ class PointRailGeometry:
             )
         return x
 
-    def _interp(self, name: str, x_m):
-        x = self._x(x_m)
-        v = np.interp(x, self.x_m, getattr(self, name))
+    @functools.cached_property
+    def _pchip(self) -> dict:
+        # Shape-preserving C1 interpolation of every table (never piecewise-linear: a
+        # kink in the lowering or the width is a kink in the wheel's path), constant
+        # beyond the last station.
+        from scipy.interpolate import PchipInterpolator  # lazy: keep the import light
+
+        return {k: PchipInterpolator(self.x_m, getattr(self, k), extrapolate=False)
+                for k in TABLE_FIELDS[1:]}
+
+    def _interp(self, name: str, x_m, nu: int = 0):
+        x = np.minimum(self._x(x_m), self.x_m[-1])
+        if self.interpolation == "linear":
+            tab = getattr(self, name)
+            if nu == 0:
+                v = np.interp(x, self.x_m, tab)
+            else:  # slope of the segment (the right one at a station)
+                i = np.clip(np.searchsorted(self.x_m, x, side="right") - 1, 0, self.x_m.size - 2)
+                v = (tab[i + 1] - tab[i]) / (self.x_m[i + 1] - self.x_m[i])
+        else:
+            v = self._pchip[name](x, nu)
         return float(v) if np.ndim(v) == 0 else v
+
+    def top_width_slope_at(self, x_m):
+        """dw/dx of the running-top width at x."""
+        return self._interp("top_width_m", x_m, 1)
+
+    @property
+    def full_width_x_m(self) -> float:
+        """First station where the running top reaches its largest width."""
+        return float(self.x_m[int(np.argmax(self.top_width_m >= self.top_width_m.max() - 1e-12))])
 
     def top_width_at(self, x_m):
         """Running-top width (m) at x (scalar or array)."""
@@ -379,9 +415,9 @@ class PointRailGeometry:
         base = self._base
         if x >= self.transition_length_m:
             return base.copy()
-        hw = float(np.interp(x, self.x_m, self.head_width_m))
-        cut = float(np.interp(x, self.x_m, self.head_cut_m))
-        fw = float(np.interp(x, self.x_m, self.foot_width_m))
+        hw = self._interp("head_width_m", x)
+        cut = self._interp("head_cut_m", x)
+        fw = self._interp("foot_width_m", x)
         zs = self.head_planing_bottom_z_m
         ztop = float(base[:, 1].max())
         upper = clip_outline(base, (0.0, -1.0), -zs)
@@ -402,7 +438,7 @@ class PointRailGeometry:
         if x >= self.transition_length_m:
             return self.full_section
         props = polygon_properties(self.outline_at(x))
-        hw = float(np.interp(x, self.x_m, self.head_width_m))
+        hw = self._interp("head_width_m", x)
         return dataclasses.replace(props, head_width_m=min(props.head_width_m, hw))
 
     @functools.cached_property
@@ -413,8 +449,8 @@ class PointRailGeometry:
     @functools.cached_property
     def _grid(self) -> dict[str, Any]:
         # Exact sections on every table station and _GRID_PER_SEGMENT sub-stations per
-        # segment.  The tables are linear between stations, so the properties are smooth
-        # inside a segment and may kink only at stations: one not-a-knot cubic spline per
+        # segment.  The tables are C1 cubics between stations, so the properties are
+        # smooth inside a segment and may change curvature only at stations: one not-a-knot cubic spline per
         # segment, joined into a piecewise polynomial (error ~h⁴; the tests bound it).
         from scipy.interpolate import CubicSpline, PPoly  # lazy: keep the import light
 
@@ -446,7 +482,7 @@ class PointRailGeometry:
         out = {f: np.asarray(pp(xc)) for f, pp in self._grid.items()}
         # the running-top width kinks inside a segment where the planed width passes the
         # base head width, so take it from the table (equal to section_at's value)
-        out["head_width_m"] = np.minimum(np.interp(xc, self.x_m, self.head_width_m), self.full_section.head_width_m)
+        out["head_width_m"] = np.minimum(self._interp("head_width_m", xc), self.full_section.head_width_m)
         return out
 
 

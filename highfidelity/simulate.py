@@ -20,7 +20,8 @@ import scipy.sparse.linalg as spla
 
 from . import __version__
 from .case import Case
-from .contact_geometry import ContactGeometry, build_contact_geometry
+from .contact_cone import build_cone_contact_geometry
+from .contact_geometry import CONTACT_RAILS, build_contact_geometry
 from .integrator import (
     STATUS_NONFINITE, STATUS_OK, STATUS_TEXT, Outputs, SimSettings, StressArrays, TrackArrays,
     VehicleArrays, run_coupled,
@@ -30,7 +31,7 @@ from .params import ParameterError, check_number
 from .passage import Passage
 from .point_rail import PointRailGeometry
 from .rainflow import rainflow_sections
-from .stress import build_stress_recovery
+from .stress import build_point_rail_sections, build_stress_recovery
 from .track import TrackModel, build_track
 from .turnout import Turnout
 from .vehicle import VehicleModel, build_vehicle_model, vehicle_by_name
@@ -38,6 +39,10 @@ from .vehicle import VehicleModel, build_vehicle_model, vehicle_by_name
 log = logging.getLogger(__name__)
 
 __all__ = ["Solver", "SimulationError", "simulate", "SolverSettings"]
+
+
+#: Contact models a solver can be built with (SolverSettings.contact_model).
+CONTACT_MODELS = ("cone", "profile")
 
 
 class SimulationError(RuntimeError):
@@ -60,6 +65,9 @@ class SolverSettings:
         200 km/h) has lost contact entirely and the run is reported as invalid
     duration_s : simulate this long instead (``None``: until the trailing axle reaches
         ``trail_end_m``)
+    contact_model : ``"profile"`` (default: the vehicle's real wheel profile on the real
+        rail heads, :mod:`.contact_geometry`) or ``"cone"`` (conical treads on crowned
+        tops, :mod:`.contact_cone`: solver 0.1.0's model, kept to compare against)
     """
 
     lead_start_m: float = -4.0
@@ -72,8 +80,14 @@ class SolverSettings:
     history_length_m: float = 6.0
     max_lost_contact_s: float = 50e-3
     duration_s: float | None = None
+    contact_model: str = "profile"
 
     def __post_init__(self):
+        if self.contact_model not in CONTACT_MODELS:
+            from .params import did_you_mean
+
+            raise ParameterError(f"settings.contact_model: {self.contact_model!r} is not one of "
+                                 f"{list(CONTACT_MODELS)}{did_you_mean(str(self.contact_model), CONTACT_MODELS)}")
         # every field is validated and stored as the checked number (a TOML string such
         # as "1e-5" or an integer-valued float would otherwise reach the kernel as is)
         checks = {
@@ -99,7 +113,9 @@ class Solver:
     """Compiled solver for one turnout and one vehicle type (``passenger``/``freight``)."""
 
     def __init__(self, vehicle: str, turnout: Turnout | None = None,
-                 settings: SolverSettings | None = None):
+                 settings: SolverSettings | None = None, *, plain_rail_dip=None):
+        """``plain_rail_dip``: optional (x_m, depth_m) vertical irregularity of the plain
+        rail's top for the profile contact model (the P2 check against Jenkins et al.)."""
         self.vehicle_name = vehicle
         self.base_vehicle = vehicle_by_name(vehicle)
         self.turnout = turnout if turnout is not None else Turnout.default()
@@ -107,17 +123,26 @@ class Solver:
         t0 = time.perf_counter()
         self.track: TrackModel = build_track(self.turnout)
         self.geometry = PointRailGeometry.from_file(self.turnout.point_geometry_path)
-        self.contact: ContactGeometry = build_contact_geometry(self.track, self.geometry,
-                                                               self.base_vehicle)
-        rec = build_stress_recovery(self.track)
+        if self.settings.contact_model == "profile":
+            self.contact = build_contact_geometry(self.track, self.geometry, self.base_vehicle,
+                                                  plain_rail_dip=plain_rail_dip)
+        elif plain_rail_dip is not None:
+            raise ParameterError("plain_rail_dip: needs settings.contact_model = 'profile'")
+        else:
+            self.contact = build_cone_contact_geometry(self.track, self.geometry, self.base_vehicle)
+        rec = build_stress_recovery(self.track, [r for r in self.track.rail_names if r != "point"])
+        prec = build_point_rail_sections(self.track, self.geometry)
         # point-rail sections within history_length_m first: their history is recorded
-        point = (rec.rail == "point") & (rec.x_m <= self.settings.history_length_m + 1e-9)
-        order = np.concatenate([np.flatnonzero(point), np.flatnonzero(~point)])
-        self.n_hist = int(point.sum())
-        self.section_rail = np.asarray(rec.rail)[order]
-        self.section_x_m = np.asarray(rec.x_m)[order]
-        self.stress_arrays = StressArrays(np.ascontiguousarray(rec.dofs[order], dtype=np.int64),
-                                          np.ascontiguousarray(rec.coefs[order], dtype=float))
+        hist = prec.x_m <= self.settings.history_length_m + 1e-9
+        order = np.concatenate([np.flatnonzero(hist), np.flatnonzero(~hist)])
+        self.n_hist = int(hist.sum())
+        loads = [np.concatenate([v[order], np.zeros(rec.n_sections)]) for v in prec.load_terms()]
+        self.section_rail = np.concatenate([prec.rail[order], rec.rail])
+        self.section_x_m = np.concatenate([prec.x_m[order], rec.x_m])
+        dofs = np.concatenate([prec.dofs[order], rec.dofs])
+        coefs = np.concatenate([prec.coefs[order], rec.coefs])
+        point_index = CONTACT_RAILS.index("point")
+        self._stress_terms = (point_index, *loads)
         self.perm = _block_permutation(self.track)
         inv = np.empty(self.track.ndof, dtype=np.int64)
         inv[self.perm[self.perm >= 0]] = np.flatnonzero(self.perm >= 0)
@@ -126,8 +151,9 @@ class Solver:
         # the contact and stress tables in the kernel's numbering
         ca = self.contact.arrays
         self.kernel_contact = ca._replace(vdofs=inv[ca.vdofs], ldofs=inv[ca.ldofs])
-        self.stress_arrays = StressArrays(inv[self.stress_arrays.dofs],
-                                          self.stress_arrays.coefs)
+        self.stress_arrays = StressArrays(np.ascontiguousarray(inv[dofs], dtype=np.int64),
+                                          np.ascontiguousarray(coefs, dtype=float),
+                                          *self._stress_terms)
         self.build_s = time.perf_counter() - t0
         log.info("solver for %s built in %.2f s (%d track DOF)", vehicle, self.build_s,
                  self.track.ndof)
@@ -163,12 +189,13 @@ class Solver:
         through its exact static flexibility under the wheels, w = G·P (G from 8 sparse
         solves with the factorised K).  Equations: suspension equilibrium
         K q − g + A P = 0, and for every wheel the contact condition
-        z + roll·y_c − λ s − lowering − w = (P / c_H)^(2/3) (Hertz approach).
+        z + roll·y_c − g − w = approach of the vertical load P (Hertz, normal load
+        P / cos γ, normal approach δ_z cos γ), with the unloaded gap g, contact offset y_c
+        and angle γ of the contact tables for a centred wheelset.
         Longitudinal, lateral and yaw DOF stay 0 (symmetric, straight track).
         """
         v = vm.vehicle
         cg = self.contact.arrays
-        lam, tape = v.wheel_conicity, v.tape_circle_half_spacing_m
         wheels = []  # (ws, side, candidate index, x)
         for c in range(cg.cand_ws.size):
             r = cg.cand_rail[c]
@@ -196,10 +223,7 @@ class Solver:
             d = [cg.vdofs[off + e, 0], cg.vdofs[off + e, 1], cg.vdofs[off + e + 1, 0],
                  cg.vdofs[off + e + 1, 1]]
             Nmat[d, i] = hermite_shape((x - nx[e]) / le, le, 0.0)
-            g0 = cg.g_off[r] + int(round((x - cg.g_x0[r]) / cg.g_dx))
-            yc[i] = cg.g_yline[g0]
-            c0[i] = cg.g_lower[g0] + lam * (side * yc[i] - tape)
-            ch[i] = cg.g_ch[g0]
+            yc[i], c0[i], ch[i] = self.contact.static_terms(c, x)
         U = self._track_lu.solve(Nmat)  # (nt, 8) track displacement per unit wheel load
         G = Nmat.T @ U
         dofs = [6 * b + k for b in range(3) for k in (2, 3, 4)]

@@ -45,6 +45,10 @@ from .params import ParameterError, check_number
 __all__ = [
     "StressRecovery",
     "build_stress_recovery",
+    "build_point_rail_sections",
+    "fixed_end_moment",
+    "FINE_LENGTH_M",
+    "FINE_STEP_M",
     "section_coefficients",
     "recover_stress",
     "stress_history",
@@ -96,6 +100,35 @@ def section_coefficients(
     return dofs, coefs
 
 
+#: The point rail's first FINE_LENGTH_M carry an output section every FINE_STEP_M (so the
+#: critical section is not quantised to the 0.15 m node spacing); nodes beyond.
+FINE_LENGTH_M = 2.5
+FINE_STEP_M = 0.05
+
+
+def fixed_end_moment(x_m, a_m, length_m):
+    """Sagging moment at x of an element clamped at both ends under a unit load at a.
+
+    Euler–Bernoulli fixed–fixed beam (the reactions are the Hermite-consistent nodal
+    loads of the load, which the solver applies): M(x) = −a b²/L² + R_A x − ⟨x − a⟩ with
+    R_A = b²(3a + b)/L³, b = L − a (per newton of load).
+    """
+    x, a, L = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x_m, a_m, length_m)))
+    b = L - a
+    ra = b * b * (3.0 * a + b) / L ** 3
+    return -a * b * b / (L * L) + ra * x - np.maximum(x - a, 0.0)
+
+
+@njit(cache=True)
+def fixed_end_moment_kernel(x, a, L):
+    """Scalar twin of :func:`fixed_end_moment` for the time loop."""
+    b = L - a
+    m = -a * b * b / (L * L) + b * b * (3.0 * a + b) / (L * L * L) * x
+    if x > a:
+        m -= x - a
+    return m
+
+
 @dataclass(frozen=True, eq=False)
 class StressRecovery:
     """Linear map u → rail-bottom stress at output sections.
@@ -110,6 +143,20 @@ class StressRecovery:
     rail: np.ndarray
     dofs: np.ndarray
     coefs: np.ndarray
+    #: for sections that take wheel loads inside their element into account (the point
+    #: rail's): the element's start x, length, the section's distance from the start and
+    #: z/I there; elem_len = 0 marks a node-averaged section (no load term)
+    elem_x0_m: np.ndarray | None = None
+    elem_len_m: np.ndarray | None = None
+    local_x_m: np.ndarray | None = None
+    z_over_i: np.ndarray | None = None
+
+    def load_terms(self):
+        """The four load-term arrays (zeros where not set)."""
+        n = self.n_sections
+        z = np.zeros(n)
+        return tuple(z.copy() if v is None else np.asarray(v, dtype=float)
+                     for v in (self.elem_x0_m, self.elem_len_m, self.local_x_m, self.z_over_i))
 
     @property
     def n_sections(self) -> int:
@@ -127,7 +174,8 @@ class StressRecovery:
             keep &= self.x_m >= check_number("x_min_m", x_min_m) - 1e-9
         if x_max_m is not None:
             keep &= self.x_m <= check_number("x_max_m", x_max_m) + 1e-9
-        return StressRecovery(self.x_m[keep], self.rail[keep], self.dofs[keep], self.coefs[keep])
+        return StressRecovery(self.x_m[keep], self.rail[keep], self.dofs[keep], self.coefs[keep],
+                              *(v[keep] for v in self.load_terms()))
 
     def stress(self, u: np.ndarray) -> np.ndarray:
         """Rail-bottom stress (Pa) at every section for one displacement vector."""
@@ -162,6 +210,49 @@ def build_stress_recovery(track, rails: Iterable[str] | None = None) -> StressRe
         dofs=np.ascontiguousarray(np.concatenate(ds)),
         coefs=np.ascontiguousarray(np.concatenate(cs)),
     )
+
+
+def build_point_rail_sections(track, geometry, fine_length_m: float = FINE_LENGTH_M,
+                              fine_step_m: float = FINE_STEP_M) -> StressRecovery:
+    """Point-rail sections every ``fine_step_m`` over its first ``fine_length_m``, then at
+    every node, each with the exact moment inside its element.
+
+    The moment at a section x in element e is the element's sagging moment from its end
+    forces K̃_e u_e, linear between its two ends (no distributed load; inertia neglected,
+    DESIGN §3.4), plus, for every wheel standing on the element, the moment of the load
+    and its consistent nodal reactions (:func:`fixed_end_moment`, added in the time loop
+    from the contact forces) — statics of the element, exact for the FE solution.  A
+    section on a node belongs to the element on its right (the last node: its left).
+    ``z/I`` is the section's own at x (the variable section from ``geometry``).
+    """
+    r = track.rail("point")
+    nx = r.node_x_m
+    fine = np.round(np.arange(0.0, fine_length_m + 0.5 * fine_step_m, fine_step_m), 9)
+    fine = fine[(fine >= nx[0]) & (fine <= nx[-1])]
+    xs = np.unique(np.concatenate([fine, nx[nx > fine_length_m + 1e-9]]))
+    e = np.clip(np.searchsorted(nx, xs + 1e-9, side="right") - 1, 0, nx.size - 2)
+    L = r.elem_length_m[e]
+    loc = np.clip(xs - nx[e], 0.0, L)
+    E = track.turnout.youngs_modulus_pa
+    k = stiffness_matrix(E, r.elem_i_vertical_m4, r.elem_phi_vertical, r.elem_length_m)[e]
+    xi = (loc / L)[:, None]
+    row = (1.0 - xi) * k[:, 1, :] - xi * k[:, 3, :]  # sagging moment, linear in the element
+    inside = xs < geometry.transition_length_m
+    zc = np.full(xs.shape, float(geometry.full_section.centroid_height_m))
+    iv = np.full(xs.shape, float(geometry.full_section.i_vertical_m4))
+    if np.any(inside):
+        sec = geometry.sections_along(xs[inside])
+        zc[inside] = sec["centroid_height_m"]
+        iv[inside] = sec["i_vertical_m4"]
+    zi = zc / iv
+    dofs = np.zeros((xs.size, WIDTH), dtype=np.int64)
+    coefs = np.zeros((xs.size, WIDTH))
+    ed = r.element_vertical_dofs()[e]
+    dofs[:, 2:6] = ed
+    dofs[:, 0:2] = ed[:, 0:2]  # padding (coefficient 0)
+    coefs[:, 2:6] = row * zi[:, None]
+    return StressRecovery(xs, np.full(xs.size, "point"), dofs, coefs,
+                          nx[e].astype(float), L.astype(float), loc.astype(float), zi)
 
 
 @njit(cache=True)

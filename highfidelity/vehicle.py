@@ -66,6 +66,9 @@ class Vehicle(Params):
     bogie_wheelbase_m: float = param(2.5, lo=0, lo_open=True)
     wheel_radius_m: float = param(0.43, lo=0.2, hi=0.7)
     wheel_conicity: float = param(0.025, lo=0, hi=0.2)
+    #: wheel profile of the contact model: "lma", "lm" (packaged), "cone" (a conical tread
+    #: of wheel_conicity, the simplification to compare against) or a CSV file path
+    wheel_profile: str = "lma"
     tape_circle_half_spacing_m: float = param(0.7465, lo=0.5, hi=1.0)
     primary_half_spacing_m: float = param(1.0, lo=0, lo_open=True)
     secondary_half_spacing_m: float = param(1.0, lo=0, lo_open=True)
@@ -94,6 +97,11 @@ class Vehicle(Params):
     def _check(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("vehicle.name: expected a non-empty string")
+        if not isinstance(self.wheel_profile, str) or not self.wheel_profile:
+            raise ParameterError("vehicle.wheel_profile: expected a profile name or a CSV path")
+        from .profiles import wheel_profile  # validates the name / file (one line)
+
+        wheel_profile(self.wheel_profile, self.wheel_conicity)
         if self.bogie_wheelbase_m >= self.bogie_centre_distance_m:
             raise ParameterError(
                 f"vehicle.bogie_wheelbase_m: {self.bogie_wheelbase_m:g} must be smaller than "
@@ -117,7 +125,9 @@ class Vehicle(Params):
         13.7 MN/m per axle box (Shinkansen-type axle-beam bogies); air spring lateral
         0.18 MN/m per spring; primary vertical damping 20 kN·s/m, secondary vertical
         45 kN·s/m, lateral 30 kN·s/m, yaw damper as 250 kN·s/m longitudinal per side;
-        LMA tread approximated by a 1:40 cone (conicity 0.025).
+        LMA wheel profile (``data/wheel_lma.csv``, reconstructed from its defining
+        dimensions, :mod:`highfidelity.profiles`); ``wheel_conicity`` 0.025 (1:40) is
+        used only by the ``"cone"`` option.
         """
         return cls()
 
@@ -135,7 +145,8 @@ class Vehicle(Params):
         (I = m(L² + H²)/12 etc.); rubber adapter pad vertical stiffness 100 MN/m,
         lateral 7 MN/m, longitudinal 15 MN/m per axle box; spring nest vertical
         2.5 MN/m per side (DESIGN), lateral 1.0 MN/m; wedge damping ≈ 60 kN·s/m
-        vertical / 40 kN·s/m lateral equivalent viscous; LM tread as a 1:20 cone.
+        vertical / 40 kN·s/m lateral equivalent viscous; LM wheel profile
+        (``data/wheel_lm.csv``); ``wheel_conicity`` 0.05 for the ``"cone"`` option.
         """
         m = 86600.0
         return cls(
@@ -157,6 +168,7 @@ class Vehicle(Params):
             bogie_wheelbase_m=1.83,
             wheel_radius_m=0.42,
             wheel_conicity=0.05,
+            wheel_profile="lm",
             primary_half_spacing_m=0.978,
             secondary_half_spacing_m=0.978,
             car_body_cg_height_m=2.0,

@@ -162,10 +162,11 @@ def spot_check_cases(vehicle: str, n: int, *, seed: int | np.random.Generator | 
 def _run_key(vehicle: str, df, settings) -> str:
     """Identity of a spot-check run: the cases' inputs, vehicle, solver settings and
     version — a rerun with the same ones reuses (and resumes) the same run directory."""
-    from highfidelity import __version__
+    from highfidelity import __version__, solver_source_digest
 
     h = hashlib.sha256()
     h.update(vehicle.encode())
+    h.update(solver_source_digest().encode())
     h.update(np.ascontiguousarray(df[list(INPUT_NAMES)].to_numpy(np.float64)).tobytes())
     h.update(json.dumps(dataclasses.asdict(settings), sort_keys=True).encode())
     h.update(__version__.encode())

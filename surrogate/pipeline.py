@@ -76,7 +76,7 @@ def _dataset_info(ds) -> dict:
     m = ds.manifest
     return {"path": str(ds.path), "sha256": ds.checksum, "n_cases": len(ds),
             "n_failed": int(m.get("n_failed", 0)), "solver_version": m.get("solver_version"),
-            "design": m.get("design")}
+            "solver_source_sha256": m.get("solver_source_sha256"), "design": m.get("design")}
 
 
 def _check_pair(train, test) -> None:
@@ -94,9 +94,12 @@ def _check_pair(train, test) -> None:
             test.sections_m, train.sections_m, rtol=0, atol=1e-6):
         raise ParameterError("train-surrogate: test and training datasets have different "
                              f"output sections ({test.sections_m.size} vs {train.sections_m.size})")
-    if train.manifest.get("solver_version") != test.manifest.get("solver_version"):
-        log.warning("train and test datasets come from different solver versions (%s, %s)",
-                    train.manifest.get("solver_version"), test.manifest.get("solver_version"))
+    for key in ("solver_version", "solver_source_sha256"):
+        if train.manifest.get(key) != test.manifest.get(key):
+            raise ParameterError(
+                f"train-surrogate: the test dataset was made by another solver than the training "
+                f"data ({key} {test.manifest.get(key)!r} vs {train.manifest.get(key)!r}); "
+                "regenerate one of them with this solver")
 
 
 def _metrics(y_true, y_pred, sections_m) -> dict:

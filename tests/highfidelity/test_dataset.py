@@ -11,7 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from highfidelity.dataset import (
+from highfidelity.dataset import (DIAGNOSTIC_COLUMNS, 
     CASES_FILE, DATASET_FORMAT, FAILURES_FILE, MANIFEST_FILE, load_dataset, sha256_file, write_dataset,
 )
 from highfidelity.design import make_design
@@ -24,7 +24,7 @@ from highfidelity.vehicle import vehicle_by_name
 
 SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 ROW_KEYS = ("case_id", *INPUT_NAMES, "peak_stress_mpa", "min_stress_mpa", "cycles_ranges_mpa",
-            "cycles_means_mpa", "cycles_counts", "wall_s")
+            "cycles_means_mpa", "cycles_counts", *DIAGNOSTIC_COLUMNS, "wall_s")
 
 
 @pytest.fixture(scope="module")

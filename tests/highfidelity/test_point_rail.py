@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import time
 
 import numpy as np
@@ -12,9 +13,13 @@ from highfidelity.point_rail import TABLE_FIELDS, PointRailGeometry
 from highfidelity.sections import SECTION_FIELDS, chn60, chn60_outline
 
 
+ESTIMATE = Path(__file__).parents[2] / "highfidelity" / "data" / "point_rail_estimate.toml"
+
+
 @pytest.fixture(scope="module")
 def geom() -> PointRailGeometry:
-    return PointRailGeometry.from_file()
+    """The estimated geometry of solver 0.1.0 (its rules are what these tests check)."""
+    return PointRailGeometry.from_file(ESTIMATE)
 
 
 # --------------------------------------------------------------------------- tables
@@ -168,7 +173,7 @@ def test_rectangle_decomposition_on_an_i_shaped_base():
 def test_sections_along_matches_exact_sections_and_is_fast(geom):
     """Cached piecewise-cubic values agree with exact sections (rel. < 3e-4; measured
     ≈ 1e-4 at worst) and 1000 stations, cache build included, take well under a second."""
-    g = PointRailGeometry.from_file()  # fresh instance: no cache yet
+    g = PointRailGeometry.from_file(ESTIMATE)  # fresh instance: no cache yet
     x = np.linspace(0.0, 2.0, 1000)
     t0 = time.perf_counter()
     d = g.sections_along(x)
@@ -266,3 +271,15 @@ def test_bad_files_give_one_line_errors(geom, tmp_path, edit, words):
 def test_missing_file(tmp_path):
     with pytest.raises(ParameterError, match="file not found"):
         PointRailGeometry.from_file(tmp_path / "nope.toml")
+
+
+def test_sections_along_the_drawing_geometry_match_exact_sections():
+    """The default (drawing, PCHIP) geometry: the cached piecewise cubics agree with exact
+    sections at random stations (rel. < 3e-4)."""
+    g = PointRailGeometry.from_file()
+    xs = np.random.default_rng(2).uniform(0.0, g.transition_length_m, 12)
+    dd = g.sections_along(xs)
+    for i, xi in enumerate(xs):
+        s = g.section_at(xi)
+        for f in SECTION_FIELDS:
+            assert dd[f][i] == pytest.approx(getattr(s, f), rel=3e-4), (f, xi)

@@ -59,7 +59,8 @@ def test_passage_is_plausible_and_reproducible(solvers, passages, veh):
     a full CHN60 rail on discrete supports, so its peak rail-bottom stress must be close
     to Hetényi's beam-on-elastic-foundation value σ = P z/(4 β I) for the static wheel
     load (within 30 %: discrete supports, dynamics and the neighbouring axle); the
-    critical section lies in the frog's transfer zone (the first 2 m); rerunning the
+    critical section lies in the frog's transfer zone or the wheel's first load oscillations
+    after it (the first 2.5 m, where the sections are 0.05 m apart); rerunning the
     same case gives bit-identical peaks."""
     p = passages[veh]
     s = solvers[veh]
@@ -74,7 +75,7 @@ def test_passage_is_plausible_and_reproducible(solvers, passages, veh):
     sigma_ref = wheel * sec.centroid_height_m / (4 * beta * sec.i_vertical_m4) / 1e6
     far = (p.section_rail == "point") & (p.section_x_m > 8) & (p.section_x_m < 20)
     assert np.median(p.peak_stress_mpa[far]) == pytest.approx(sigma_ref, rel=0.3)
-    assert 0.0 <= p.critical_section_m <= 2.0
+    assert 0.0 <= p.critical_section_m <= 2.5
     assert np.all(np.isfinite(p.peak_stress_mpa))
     again = s.run(Case.nominal(veh))
     assert np.array_equal(again.peak_stress_mpa, p.peak_stress_mpa)

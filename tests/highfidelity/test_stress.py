@@ -158,3 +158,32 @@ def test_interior_node_averages_left_and_right_moments():
     right = (kes[1][1] @ u[edofs[1]]) * Z / I
     assert left != pytest.approx(right)
     assert sigma(u, edofs, kes, n)[1] == pytest.approx(0.5 * (left + right))
+
+
+def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
+    """Statics of the loaded element (issue 11, item 6): with a wheel load inside an
+    element, the point-rail sections every 0.05 m (linear FE moment + the load's
+    fixed-end moment diagram) reproduce the mesh refined to 8 elements per span, whose
+    node sits under the load (exact nodal loading), within 0.05 %."""
+    import dataclasses
+
+    from highfidelity.point_rail import PointRailGeometry
+    from highfidelity.stress import build_point_rail_sections, fixed_end_moment
+    from highfidelity.track import build_track, static_solve
+    from highfidelity.turnout import Turnout
+
+    t = Turnout.default()
+    coarse, fine = build_track(t), build_track(dataclasses.replace(t, elements_per_span=8))
+    rec = build_point_rail_sections(coarse, PointRailGeometry.from_file())
+    ref = build_stress_recovery(fine, ["point"])
+    x0, length, local, zi = rec.load_terms()
+    P = 100e3
+    for x_load in (2.025, 2.1):  # inside an element, then on a node; full section there
+        a = x_load - x0
+        on = (a >= 0) & (a < length) & (length > 0)
+        s = rec.stress(static_solve(coarse, [("point", x_load, P)]))
+        s = s + np.where(on, zi * P * fixed_end_moment(local, np.clip(a, 0, length), length), 0.0)
+        s_ref = ref.stress(static_solve(fine, [("point", x_load, P)]))
+        for x in (1.95, 2.0, 2.05, 2.1, 2.15):
+            i = int(np.argmin(np.abs(rec.x_m - x)))
+            assert s[i] == pytest.approx(np.interp(x, ref.x_m, s_ref), rel=5e-4), (x_load, x)

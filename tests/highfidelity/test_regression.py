@@ -1,0 +1,37 @@
+"""Regression pins of the two nominal passages (solver 0.2.0, profile contact, drawing
+geometry 07(009)).  Not a physics reference — the physics is checked elsewhere against
+independent ones — but a guard that a change meant to be numerically neutral is.
+
+Regenerate the pinned values with::
+
+    frog simulate --vehicle passenger --json    # and --vehicle freight
+
+and copy max_peak_stress_mpa, critical_section_m, peak_wheel_load_factor,
+max_wheel_flight_ms and transfer_start_x_m (then regenerate the shipped datasets: a change
+here is a change of solver).  Tolerances: 0.5 % on stress and load factor (numerical noise
+from summation order, FMA), exact section and ±1 recording step on times and positions.
+"""
+import pytest
+
+from highfidelity.case import Case
+from highfidelity.simulate import simulate
+
+PINS = {
+    "passenger": dict(max_peak_stress_mpa=66.225, critical_section_m=1.15,
+                      peak_wheel_load_factor=2.789, max_wheel_flight_ms=6.5,
+                      transfer_start_x_m=0.9332),
+    "freight": dict(max_peak_stress_mpa=64.298, critical_section_m=2.2,
+                    peak_wheel_load_factor=1.4589, max_wheel_flight_ms=0.0,
+                    transfer_start_x_m=0.7866),
+}
+
+
+@pytest.mark.parametrize("vehicle", sorted(PINS))
+def test_nominal_passage_is_pinned(vehicle):
+    s = simulate(Case.nominal(vehicle)).summary()
+    pin = PINS[vehicle]
+    assert s["max_peak_stress_mpa"] == pytest.approx(pin["max_peak_stress_mpa"], rel=5e-3)
+    assert s["critical_section_m"] == pytest.approx(pin["critical_section_m"], abs=1e-6)
+    assert s["peak_wheel_load_factor"] == pytest.approx(pin["peak_wheel_load_factor"], rel=5e-3)
+    assert s["max_wheel_flight_ms"] == pytest.approx(pin["max_wheel_flight_ms"], abs=0.11)
+    assert s["transfer_start_x_m"] == pytest.approx(pin["transfer_start_x_m"], abs=0.01)

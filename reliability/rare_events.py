@@ -53,7 +53,9 @@ __all__ = [
     "clopper_pearson",
     "crude_monte_carlo",
     "form",
+    "multi_start_form",
     "importance_sampling",
+    "mixture_importance_sampling",
     "subset_simulation",
 ]
 
@@ -75,6 +77,10 @@ class RareEventResult:
     confidence: float
     n_failures: int = 0
     design_point: np.ndarray | None = None
+    #: every design point the importance density is centred on (mixture IS)
+    design_points: tuple = ()
+    #: what the estimator could not vouch for (e.g. an uncovered failure region)
+    warnings: tuple = ()
 
     @property
     def beta(self) -> float:
@@ -86,6 +92,8 @@ class RareEventResult:
                                              "n_evaluations", "confidence", "n_failures")}
         out["beta"] = self.beta
         out["design_point"] = None if self.design_point is None else self.design_point.tolist()
+        out["design_points"] = [np.asarray(u).tolist() for u in self.design_points]
+        out["warnings"] = list(self.warnings)
         return out
 
 
@@ -144,7 +152,7 @@ def crude_monte_carlo(g: LimitState, d: int, n: int, *, seed: SeedLike = None,
 
 
 def form(g: LimitState, d: int, *, u0=None, fd_step: float = 1e-4, tol: float = 1e-6,
-         max_iter: int = 100) -> FormResult:
+         max_iter: int = 100, warn: bool = True) -> FormResult:
     """Design point by the improved HL-RF iteration (Zhang & Der Kiureghian 1995).
 
     Parameters
@@ -159,6 +167,9 @@ def form(g: LimitState, d: int, *, u0=None, fd_step: float = 1e-4, tol: float = 
         float32 surrogate).
     tol : float
         Convergence on the design point's change and on |g|/|g(u0)|.
+    warn : bool
+        Log a warning when the iteration does not converge (multi-start searches, where
+        starts on a kink of a series system are expected not to, pass False).
 
     Notes
     -----
@@ -203,7 +214,7 @@ def form(g: LimitState, d: int, *, u0=None, fd_step: float = 1e-4, tol: float = 
             converged = True
             break
     if not converged:
-        log.warning("form: HL-RF did not converge in %d iterations (beta=%.4g)", max_iter, np.linalg.norm(u))
+        (log.warning if warn else log.debug)("form: HL-RF did not converge in %d iterations (beta=%.4g)", max_iter, np.linalg.norm(u))
     beta = float(np.linalg.norm(u)) * (1.0 if _eval(g, np.zeros((1, d)))[0] > 0 else -1.0)
     n_eval += 1
     return FormResult(u, beta, n_eval, converged)
@@ -214,6 +225,12 @@ def importance_sampling(g: LimitState, d: int, n: int, *, seed: SeedLike = None,
                         form_kwargs: dict | None = None) -> RareEventResult:
     """Importance sampling of P[g(U) ≤ 0] with N(u*, I) centred at the design point.
 
+    Without ``design_point`` this is :func:`mixture_importance_sampling` (every design
+    point the multi-start search finds, a defensive component, a warning for a failure
+    region left uncovered): a single shifted normal underestimates a failure domain with
+    several design points — on the four-branch series system by 57–75 %, with an interval
+    that excludes the truth.
+
     Parameters
     ----------
     g : callable
@@ -222,7 +239,7 @@ def importance_sampling(g: LimitState, d: int, n: int, *, seed: SeedLike = None,
         Dimension; number of importance samples (FORM's evaluations come on top and are
         counted in ``n_evaluations``).
     design_point : array_like, optional
-        u*; found by :func:`form` when omitted.
+        u*: sample N(u*, I) around this one point only.
     seed : int, Generator or None, keyword-only
 
     Returns
@@ -236,12 +253,11 @@ def importance_sampling(g: LimitState, d: int, n: int, *, seed: SeedLike = None,
     .. [1] Melchers & Beck (2018), §4.4 (importance sampling around the design point).
     """
     d, n, conf, bs = _check_common(d, n, confidence, batch_size)
-    n_eval = 0
     if design_point is None:
-        fr = form(g, d, **(form_kwargs or {}))
-        ustar, n_eval = fr.design_point, fr.n_evaluations
-    else:
-        ustar = np.asarray(design_point, dtype=np.float64).reshape(d)
+        return mixture_importance_sampling(g, d, n, seed=seed, batch_size=bs,
+                                           confidence=conf, form_kwargs=form_kwargs)
+    n_eval = 0
+    ustar = np.asarray(design_point, dtype=np.float64).reshape(d)
     rng = as_generator(seed)
     half = 0.5 * float(ustar @ ustar)
     s1 = s2 = 0.0
@@ -266,6 +282,242 @@ def importance_sampling(g: LimitState, d: int, n: int, *, seed: SeedLike = None,
                            n_eval, conf, k, ustar.copy())
 
 
+def _same_point(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    return float(np.linalg.norm(a - b)) <= tol * max(1.0, float(np.linalg.norm(a)))
+
+
+def multi_start_form(g: LimitState, d: int, *, n_random: int | None = None, radius: float = 3.0,
+                     seed: SeedLike = None, same_tol: float = 0.1, starts=None,
+                     **form_kwargs) -> list[FormResult]:
+    """Distinct design points of ``g`` found by HL-RF from several starts.
+
+    Starts (all at distance ``radius``): the origin, ``± eᵢ`` for every axis, for d ≤ 7
+    the diagonals ``(± eᵢ ± eⱼ)/√2`` of every pair of axes, and ``n_random`` (default 2d)
+    random directions drawn with ``seed`` (or the given ``starts``).  Two design points are the same
+    when they differ by less than ``same_tol · max(1, β)``.  Only converged runs that end
+    on the limit state count.  Sorted by β (the most probable first).
+
+    Each local design point of a series system or of a non-convex failure domain is found
+    from the starts nearest to it; a failure region none of the starts leads to is not —
+    :func:`mixture_importance_sampling` looks for those among its failing samples.
+    """
+    d = int(check_number("form.d", d, 1, integer=True))
+    r = float(check_number("form.radius", radius, 0, lo_open=True))
+    k = 2 * d if n_random is None else int(check_number("form.n_random", n_random, 0, integer=True))
+    if starts is None:
+        eye = np.eye(d)
+        pts = [np.zeros(d), *(r * eye), *(-r * eye)]
+        if d <= 7:  # the 4·C(d, 2) diagonals of every pair of axes
+            s2 = r / np.sqrt(2.0)
+            for i in range(d):
+                for j in range(i + 1, d):
+                    for a, b in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                        p = np.zeros(d)
+                        p[i], p[j] = a * s2, b * s2
+                        pts.append(p)
+        if k:
+            v = as_generator(seed).standard_normal((k, d))
+            pts += list(r * v / np.linalg.norm(v, axis=1, keepdims=True))
+    else:
+        pts = [np.asarray(p, dtype=np.float64).reshape(d) for p in starts]
+    found: list[FormResult] = []
+    n_eval = 0
+    for p0 in pts:
+        fr = form(g, d, u0=p0, warn=False, **form_kwargs)
+        n_eval += fr.n_evaluations
+        if not fr.converged or fr.beta <= 0:
+            continue
+        if not any(_same_point(fr.design_point, f.design_point, same_tol) for f in found):
+            found.append(fr)
+    found.sort(key=lambda f: f.beta)
+    # the evaluations of all starts are charged to the first result's count
+    if found:
+        f0 = found[0]
+        found[0] = FormResult(f0.design_point, f0.beta, n_eval, f0.converged)
+    else:
+        log.warning("form: no start converged to a design point")
+    return found
+
+
+def _mixture_log_density(u: np.ndarray, means: np.ndarray, log_w: np.ndarray) -> np.ndarray:
+    """ln Σ_k w_k φ_d(u − μ_k) without the common −d/2 ln 2π."""
+    sq = np.square(u[:, None, :] - means[None, :, :]).sum(axis=2)  # (m, K)
+    a = log_w[None, :] - 0.5 * sq
+    mx = a.max(axis=1)
+    return mx + np.log(np.exp(a - mx[:, None]).sum(axis=1))
+
+
+def mixture_importance_sampling(
+        g: LimitState, d: int, n: int, *, seed: SeedLike = None, design_points=None,
+        defensive: float = 0.1, max_components: int = 20, refine: int = 1,
+        batch_size: int = 100_000, confidence: float = 0.95,
+        form_kwargs: dict | None = None) -> RareEventResult:
+    """Importance sampling with a mixture centred on every design point found.
+
+    The importance density is ``h(u) = α φ(u) + (1 − α) Σ_k w_k φ(u − u*_k)``, the
+    u*_k the distinct design points of :func:`multi_start_form` (or ``design_points``),
+    ``w_k ∝ Φ(−β_k)`` (each branch's FORM share) and α = ``defensive`` the weight of
+    the standard normal itself: it bounds every weight φ/h by 1/α, so a failure region
+    the search missed costs variance, never an unbounded one, and is visited by a
+    fraction α of the samples.
+
+    Failing samples far from every u*_k (farther than the 99.9 % point of the χ_d
+    distance of the component's own samples) whose weight is over ten times the median
+    failing weight mark such a region: FORM is run from up to
+    three of them and, if that finds new design points, the estimate is made again with
+    them added (``refine`` rounds, fresh samples, all evaluations counted).  Whatever
+    remains uncovered — failing samples far from every design point, or design points
+    beyond ``max_components`` — is logged as a warning and listed in
+    ``result.warnings``.
+
+    Returns
+    -------
+    RareEventResult
+        ``pf = mean(1[g ≤ 0] φ/h)``; normal-approximation interval ``pf ± z σ̂/√n``
+        (lower end clipped at 0); ``design_points``: the mixture's centres.
+
+    References
+    ----------
+    .. [1] Melchers & Beck (2018), §4.4 (importance sampling around design points).
+    .. [2] Hesterberg, T. (1995). Weighted average importance sampling and defensive
+       mixture distributions. *Technometrics* 37(2), 185–194.
+    .. [3] Au, S.-K., Beck, J. L. (1999). A new adaptive importance sampling scheme for
+       reliability calculations. *Structural Safety* 21(2), 135–158 (several design points).
+    """
+    d, n, conf, bs = _check_common(d, n, confidence, batch_size)
+    alpha = float(check_number("importance_sampling.defensive", defensive, 0, 1, hi_open=True))
+    kmax = int(check_number("importance_sampling.max_components", max_components, 1, integer=True))
+    n_refine = int(check_number("importance_sampling.refine", refine, 0, 10, integer=True))
+    fkw = dict(form_kwargs or {})
+    search_rng, rng = as_generator(seed).spawn(2)
+    n_eval = 0
+    if design_points is None:
+        found = multi_start_form(g, d, **{"seed": search_rng, **fkw})
+        n_eval += found[0].n_evaluations if found else 0
+        # an origin inside the failure domain: no design point, sample φ itself
+        pts = [f.design_point for f in found]
+    else:
+        pts = [np.asarray(p, dtype=np.float64).reshape(d) for p in design_points]
+    far = float(stats.chi.ppf(0.999, d))
+    warnings: list[str] = []
+    for round_ in range(n_refine + 1):
+        kept, dropped = pts[:kmax], pts[kmax:]
+        res, uncovered, ev = _mixture_is_pass(g, d, n, rng, kept, alpha, bs, conf, far)
+        n_eval += ev
+        if not uncovered.size or round_ == n_refine:
+            break
+        # look for the design points of the uncovered failing samples (largest weight
+        # first, mutually distinct): FORM from each, or, where FORM does not converge to a
+        # new point, the limit-state crossing on the ray from the origin through it
+        new = []
+        fk = {k: v for k, v in fkw.items() if k not in ("starts", "n_random", "radius", "seed")}
+        for u0 in uncovered:
+            if len(new) >= 5:
+                break
+            if any(np.linalg.norm(u0 - q) <= far for q in new):
+                continue
+            fr = form(g, d, u0=u0, warn=False, **fk)
+            n_eval += fr.n_evaluations
+            cand = fr.design_point if (fr.converged and fr.beta > 0) else None
+            if cand is None or any(_same_point(cand, q, 0.1) for q in pts + new):
+                cand, ev = _ray_crossing(g, u0)
+                n_eval += ev
+            if cand is not None and not any(_same_point(cand, q, 0.1) for q in pts + new):
+                new.append(cand)
+        if not new:
+            break
+        log.info("importance sampling: %d more design point(s) found among failing samples; "
+                 "sampling again", len(new))
+        pts = sorted(pts + new, key=lambda q: float(np.linalg.norm(q)))
+    if dropped:
+        warnings.append(f"{len(dropped)} design point(s) beyond max_components={kmax} are not "
+                        "covered by the importance density (beta "
+                        + ", ".join(f"{np.linalg.norm(q):.3g}" for q in dropped[:5]) + ")")
+    if uncovered.size:
+        warnings.append(f"{uncovered.shape[0]} failing sample(s) lie far from every design "
+                        "point (an uncovered failure region): the interval may be too narrow; "
+                        "compare with subset simulation")
+    for w in warnings:
+        log.warning("importance sampling: %s", w)
+    p, lo, hi, cov, k = res
+    return RareEventResult("importance_sampling", p, lo, hi, cov, n_eval, conf, k,
+                           kept[0].copy() if kept else None, tuple(q.copy() for q in kept),
+                           tuple(warnings))
+
+
+def _ray_crossing(g: LimitState, u_fail: np.ndarray, iters: int = 30):
+    """The point where the ray from the origin through the failing point ``u_fail``
+    first reaches ``g = 0`` (bisection on t ∈ (0, 1], g(0) > 0 assumed); None when the
+    origin fails."""
+    if _eval(g, np.zeros((1, u_fail.size)))[0] <= 0:
+        return None, 1
+    lo, hi = 0.0, 1.0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if _eval(g, (mid * u_fail)[None, :])[0] <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return hi * u_fail, iters + 1
+
+
+def _mixture_is_pass(g, d, n, rng, pts, alpha, bs, conf, far):
+    """One importance-sampling pass with the defensive mixture over ``pts``."""
+    if pts:
+        beta = np.array([np.linalg.norm(q) for q in pts])
+        # shares ∝ Φ(−β_k), in logs (β may be large)
+        lw = stats.norm.logsf(beta)
+        lw = lw - np.logaddexp.reduce(lw)
+        means = np.vstack([np.zeros(d)] + list(pts))
+        mix = np.concatenate([[alpha], (1 - alpha) * np.exp(lw)])
+    else:
+        means = np.zeros((1, d))
+        mix = np.array([1.0])
+    keep = mix > 0
+    means, mix = means[keep], mix[keep]
+    log_mix = np.log(mix)
+    has_phi = bool(np.all(means[0] == 0)) and (not pts or alpha > 0)
+    s1 = s2 = 0.0
+    k = 0
+    done = 0
+    unc_u, unc_w, all_w = [], [], []
+    while done < n:
+        m = min(bs, n - done)
+        comp = rng.choice(means.shape[0], size=m, p=mix) if means.shape[0] > 1 else np.zeros(m, int)
+        u = rng.standard_normal((m, d)) + means[comp]
+        fail = _eval(g, u) <= 0
+        lw_u = -0.5 * np.square(u).sum(axis=1) - _mixture_log_density(u, means, log_mix)
+        w = np.where(fail, np.exp(lw_u), 0.0)
+        s1 += float(w.sum())
+        s2 += float(np.square(w).sum())
+        k += int(np.count_nonzero(fail))
+        all_w.append(w[fail])
+        if pts and fail.any():
+            centres = means[1:] if has_phi else means
+            uf = u[fail]
+            dist = np.sqrt(np.square(uf[:, None, :] - centres[None, :, :]).sum(axis=2)).min(axis=1)
+            sel = dist > far
+            unc_u.append(uf[sel])
+            unc_w.append(w[fail][sel])
+        done += m
+    p = s1 / n
+    var = max(s2 / n - p * p, 0.0) * n / max(n - 1, 1)
+    se = np.sqrt(var / n)
+    z = float(stats.norm.ppf(0.5 + conf / 2))
+    cov = float(se / p) if p > 0 else float("inf")
+    if unc_u:
+        # far *and* heavy: a failing sample the design points explain has a weight like
+        # the others (≲ e^(−β²/2)/share); one from a region no component covers carries
+        # up to 1/α — ten times the median failing weight is the line between the two
+        uu, ww = np.concatenate(unc_u), np.concatenate(unc_w)
+        heavy = ww > 10.0 * float(np.median(np.concatenate(all_w)))
+        uu, ww = uu[heavy], ww[heavy]
+        uncovered = uu[np.argsort(-ww, kind="stable")]
+    else:
+        uncovered = np.empty((0, d))
+    return (p, max(p - z * se, 0.0), p + z * se, cov, k), uncovered, n
+
+
 def subset_simulation(g: LimitState, d: int, n_per_level: int = 2000, *, seed: SeedLike = None,
                       p0: float = 0.1, max_levels: int = 20, confidence: float = 0.95,
                       rho: float = 0.8) -> RareEventResult:
@@ -286,8 +538,24 @@ def subset_simulation(g: LimitState, d: int, n_per_level: int = 2000, *, seed: S
     Returns
     -------
     RareEventResult
-        ``pf = p0^(m−1) · n_F/N``; ``cov`` from Au & Beck's δ² = Σ (1 − pᵢ)/(pᵢ N) (1 + γᵢ)
-        (levels taken as uncorrelated); interval from a lognormal with that CoV.
+        ``pf = p0^(m−1) · n_F/N``.  ``cov``: δ² = Σᵢ δᵢ² over the levels (taken as
+        uncorrelated), each δᵢ² the larger of
+
+        * Au & Beck's (1 − pᵢ)/(pᵢ N) (1 + γᵢ), γᵢ from the indicator's correlation along
+          each Markov chain (eqs. 27–29), and
+        * the cluster ("family") variance of the level's indicator sums over groups of
+          chains whose seeds came from the same chain of the level before: such chains
+          start from correlated states, which Au & Beck's formula takes as independent.
+
+        Interval: lognormal with that CoV, centred so that the *estimate* is its mean
+        (``ln pf ± z s + s²/2``, s² = ln(1 + δ²)).
+
+    Notes
+    -----
+    On a linear limit state with β = 4.5 in 7 dimensions, N = 2000 (300 seeds), Au & Beck's
+    δ alone is 0.26 against a spread of 0.30 and its intervals cover 90 %; with the family
+    variance and the centring above the 95 % intervals cover 94–95 % (docs/notes.md,
+    issue 15; tests/reliability/test_rare_events_coverage.py).
 
     References
     ----------
@@ -310,19 +578,28 @@ def subset_simulation(g: LimitState, d: int, n_per_level: int = 2000, *, seed: S
     pf = 1.0
     delta2 = 0.0
     sq = np.sqrt(1.0 - rho * rho)
-    from_chains = False  # level 0 is i.i.d.; later levels are n_seeds chains
+    # family[j]: which chain of the previous level chain j's seed came from (None: level 0
+    # is i.i.d.); sample k of a level of chains belongs to chain k % n_seeds
+    family = None
+    chain_of = np.arange(n)
     for _level in range(int(max_levels)):
         b = float(np.partition(gv, n_seeds - 1)[n_seeds - 1])
         thr = max(b, 0.0)
         ind = gv <= thr
         p_i = float(np.mean(ind)) if b <= 0 else p0
-        gamma = _chain_gamma(ind, chain_len, n_seeds, p_i) if from_chains else 0.0
-        delta2 += (1 - p_i) / (p_i * n) * (1 + gamma)
+        if family is None:
+            delta2 += (1 - p_i) / (p_i * n)
+        else:
+            gamma = _chain_gamma(ind, chain_len, n_seeds, p_i)
+            d_ab = (1 - p_i) / (p_i * n) * (1 + gamma)
+            delta2 += max(d_ab, _family_delta2(ind, chain_len, family, p_i))
         pf *= p_i
         if b <= 0:
             break
         # seeds: the n_seeds smallest g; each grows a chain of chain_len states in {g ≤ b}
         seeds = np.argsort(gv, kind="stable")[:n_seeds]
+        family = chain_of[seeds]
+        chain_of = np.tile(np.arange(n_seeds), chain_len)
         cu = np.empty((chain_len, n_seeds, d))
         cg = np.empty((chain_len, n_seeds))
         cu[0], cg[0] = u[seeds], gv[seeds]
@@ -335,20 +612,41 @@ def subset_simulation(g: LimitState, d: int, n_per_level: int = 2000, *, seed: S
             cg[t] = np.where(acc, gc, cg[t - 1])
         u = cu.reshape(n, d)
         gv = cg.reshape(n)
-        from_chains = True
     else:
         log.warning("subset: max_levels=%d reached before g <= 0", max_levels)
     cov = float(np.sqrt(delta2))
-    z = float(stats.norm.ppf(0.5 + conf / 2))
     if pf > 0:
-        s_ln = np.sqrt(np.log1p(cov * cov))
-        m_ln = np.log(pf) - 0.5 * s_ln * s_ln
-        lo, hi = float(np.exp(m_ln - z * s_ln)), float(np.exp(m_ln + z * s_ln))
+        lo, hi = _lognormal_interval(pf, cov, conf)
     else:
         lo = hi = 0.0
         cov = float("inf")
     return RareEventResult("subset_simulation", float(pf), lo, hi, cov, n_eval, conf,
                            int(np.count_nonzero(gv <= 0)))
+
+
+def _lognormal_interval(p: float, cov: float, conf: float) -> tuple[float, float]:
+    """Interval of a positive estimate with CoV ``cov`` taken as lognormal with mean p."""
+    z = float(stats.norm.ppf(0.5 + conf / 2))
+    s_ln = np.sqrt(np.log1p(cov * cov))
+    m_ln = np.log(p) + 0.5 * s_ln * s_ln
+    return float(np.exp(m_ln - z * s_ln)), float(np.exp(m_ln + z * s_ln))
+
+
+def _family_delta2(ind: np.ndarray, chain_len: int, family: np.ndarray, p: float) -> float:
+    """Squared CoV of a level's fraction p̂ from the spread of its indicator sums over
+    families of chains (cluster-robust variance, families taken as independent)."""
+    if p <= 0 or p >= 1:
+        return 0.0
+    n = ind.size
+    per_chain = ind.reshape(chain_len, -1).sum(axis=0).astype(np.float64)
+    fam = np.unique(family, return_inverse=True)[1]
+    sums = np.bincount(fam, weights=per_chain)
+    sizes = np.bincount(fam).astype(np.float64) * chain_len
+    k = sums.size
+    if k < 2:
+        return 0.0
+    var = float(np.sum(np.square(sums - sizes * p))) / (n * n) * k / (k - 1)
+    return var / (p * p)
 
 
 def _chain_gamma(ind: np.ndarray, chain_len: int, n_chains: int, p: float) -> float:

@@ -9,6 +9,8 @@ from reliability.rare_events import (
     crude_monte_carlo,
     form,
     importance_sampling,
+    mixture_importance_sampling,
+    multi_start_form,
     subset_simulation,
 )
 
@@ -35,6 +37,30 @@ def g_rs(u):
 
 def g_rs_fast(u):
     return 200.0 * np.exp(0.1 * u[:, 0]) - (120.0 + 15.0 * u[:, 1])
+
+
+PF_LINEAR_45 = stats.norm.cdf(-4.5)  # 3.3977e-6
+
+
+def g_linear_45(u):
+    return 4.5 - u @ ALPHA
+
+
+def four_branch(c):
+    """The classic four-branch series system in two standard normals (Waarts 2000;
+    Schueremans & Van Gemert 2005): exact Pf 4.4573e-3 for c = 6, 2.2228e-3 for c = 7
+    (reference values of the benchmark, 1e9-sample Monte Carlo / numerical integration)."""
+    k = c / np.sqrt(2.0)
+
+    def g(u):
+        x1, x2 = u[:, 0], u[:, 1]
+        a = 3.0 + 0.1 * (x1 - x2) ** 2
+        s = (x1 + x2) / np.sqrt(2.0)
+        return np.minimum.reduce([a - s, a + s, (x1 - x2) + k, (x2 - x1) + k])
+    return g
+
+
+PF_FOUR = {6: 4.4573e-3, 7: 2.2228e-3}
 
 
 def test_rs_closed_forms_agree():
@@ -110,3 +136,92 @@ def test_bad_input():
         subset_simulation(g_linear, D, 1000, p0=0.7, seed=0)
     with pytest.raises(ParameterError, match="confidence"):
         importance_sampling(g_linear, D, 10, confidence=1.0, seed=0)
+
+
+@pytest.mark.parametrize("c", [6, 7])
+def test_four_branch_exact_pf_by_quadrature(c):
+    """The benchmark's reference Pf is reproduced by 2-D quadrature of the indicator in
+    polar coordinates (radial part exact: P(R > r) = exp(−r²/2) in 2-D)."""
+    g = four_branch(c)
+
+    th = np.linspace(0, 2 * np.pi, 40001)[:-1]
+    e = np.column_stack([np.cos(th), np.sin(th)])
+    lo, hi = np.zeros(th.size), np.full(th.size, 12.0)  # every ray fails before r = 12
+    for _ in range(50):  # bisection for the crossing (one per ray where it matters: the
+        # agreement with the published reference is the check)
+        mid = 0.5 * (lo + hi)
+        fail = g(mid[:, None] * e) <= 0
+        hi, lo = np.where(fail, mid, hi), np.where(fail, lo, mid)
+    pf = np.mean(np.exp(-0.5 * hi ** 2))
+    assert pf == pytest.approx(PF_FOUR[c], rel=2e-3)
+
+
+@pytest.mark.parametrize("c", [6, 7])
+def test_multi_start_form_finds_all_four_design_points(c):
+    """The exact design points: ±(1, 1)·3/√2 (β = 3) on the two curved branches and
+    ±(1, −1)·c/(2√2) (β = c/2, the distance to the line x1 − x2 = ∓c/√2) on the two
+    linear ones."""
+    found = multi_start_form(four_branch(c), 2, seed=0)
+    assert len(found) == 4
+    exact = [np.array(p) for p in ((1, 1), (-1, -1))]
+    betas = sorted(f.beta for f in found)
+    np.testing.assert_allclose(betas, sorted([3.0, 3.0, c / 2, c / 2]), atol=1e-4)
+    for e in exact:
+        assert any(np.allclose(f.design_point, 3.0 / np.sqrt(2) * e, atol=1e-3) for f in found)
+
+
+@pytest.mark.parametrize("c", [6, 7])
+def test_mixture_is_four_branch_interval_contains_exact(c):
+    """Mixture IS contains the exact four-branch Pf in its 95 % interval and warns of
+    nothing; a single shifted normal at FORM's one design point misses 50–75 % of it
+    with an interval that excludes the truth (the failure this estimator replaces)."""
+    g = four_branch(c)
+    exact = PF_FOUR[c]
+    r = importance_sampling(g, 2, 4000, seed=1)
+    assert r.ci_low <= exact <= r.ci_high and abs(r.pf / exact - 1) < 0.15
+    assert len(r.design_points) == 4 and r.warnings == ()
+    single = importance_sampling(g, 2, 4000, seed=1, design_point=form(g, 2).design_point)
+    assert single.ci_high < exact and single.pf < 0.6 * exact
+
+
+def test_mixture_is_warns_and_refines_uncovered_design_points():
+    """Given only one of the four design points, the defensive component's failing
+    samples reveal the others: without refinement a warning says so; with it the
+    missing design points are found and the exact Pf is in the interval."""
+    g = four_branch(6)
+    one = [np.array([1.0, 1.0]) * 3.0 / np.sqrt(2)]
+    bare = mixture_importance_sampling(g, 2, 4000, seed=3, design_points=one, refine=0)
+    assert bare.warnings and "uncovered" in bare.warnings[0]
+    assert bare.ci_high < PF_FOUR[6]
+    fixed = mixture_importance_sampling(g, 2, 4000, seed=3, design_points=one, refine=3)
+    assert len(fixed.design_points) >= 3
+    assert fixed.ci_low <= PF_FOUR[6] <= fixed.ci_high
+
+
+@pytest.mark.parametrize("fn, n", [(importance_sampling, 2000), (subset_simulation, 2000)])
+def test_linear_beta_45_within_interval(fn, n):
+    """β = 4.5: exact Φ(−4.5) = 3.3977e-6 in the estimator's 95 % interval, with far
+    fewer evaluations than crude MC's n = (1 − p)/(p δ²) for the same CoV."""
+    r = fn(g_linear_45, D, n, seed=5)
+    assert r.ci_low <= PF_LINEAR_45 <= r.ci_high
+    crude_n = (1 - PF_LINEAR_45) / (PF_LINEAR_45 * r.cov ** 2)
+    assert r.n_evaluations < crude_n / 50
+
+
+@pytest.mark.parametrize("c", [6, 7])
+def test_subset_four_branch_within_interval(c):
+    """Subset simulation needs no design point: exact four-branch Pf in its interval."""
+    r = subset_simulation(four_branch(c), 2, 2000, seed=7)
+    assert r.ci_low <= PF_FOUR[c] <= r.ci_high
+
+
+def test_subset_cov_includes_chain_correlation():
+    """β = 4.5, N = 2000: the reported CoV is at least Au & Beck's within-chain
+    δ (≥ the i.i.d. δ² = Σ (1 − p)/(p N) it would be without chains), and over 60 seeds
+    its mean lies within 25 % of the seeds' spread around the exact Pf."""
+    iid = np.sqrt(5 * 0.9 / (0.1 * 2000) + (1 - 0.34) / (0.34 * 2000))
+    runs = [subset_simulation(g_linear_45, D, 2000, seed=s) for s in range(60)]
+    covs = np.array([r.cov for r in runs])
+    spread = np.sqrt(np.mean((np.array([r.pf for r in runs]) / PF_LINEAR_45 - 1) ** 2))
+    assert np.median(covs) > iid
+    assert abs(covs.mean() / spread - 1) < 0.25

@@ -57,12 +57,20 @@ def _cmd_life(args) -> int:
     from .sn import LifeSettings
 
     settings = LifeSettings() if args.life_settings is None else LifeSettings.from_toml(args.life_settings)
+    from highfidelity.params import ParameterError
+
+    from .failure_probability import check_pf_method
+
     if args.cycles is not None:
         settings = settings.replace(cycle_definition=args.cycles)
+    for opt, val in (("--pf-method", args.pf_method), ("--pf-samples", args.pf_samples)):
+        if val is not None and args.target_years is None:
+            raise ParameterError(f"{opt}: needs --target-years (the probability is P(life < target))")
+    pf_method = check_pf_method(args.pf_method or "auto")
     result, _ = life_query(args.vehicle, model_dir=args.model, samples=args.samples,
                            levels=args.survival, traffic=args.traffic,
                            target_years=args.target_years, seed=args.seed, settings=settings,
-                           method=args.method)
+                           method=args.method, pf_method=pf_method, pf_samples=args.pf_samples)
     if args.json:
         print_json(result)
         return 0
@@ -81,12 +89,26 @@ def _cmd_life(args) -> int:
             print(f"     surrogate ensemble interval of the median: {lo:.3g} .. {hi:.3g} years")
         if "p_fail_rail" in d:
             lo, hi = d["p_fail_rail_ci"]
+            how = d.get("p_fail_method", "mc")
+            n_ev = d.get("p_fail_surrogate_evaluations", result["samples"])
             print(f"     P(life < {args.target_years:g} years) = {d['p_fail_rail']:.3g} "
-                  f"[{_fmt_life(lo)}, {_fmt_life(hi)}]")
+                  f"[{_fmt_life(lo)}, {_fmt_life(hi)}] ({_PF_NAMES.get(how, how)}, "
+                  f"{n_ev:,} surrogate evaluations)")
+            if d.get("p_fail_note"):
+                print(f"       switched: {d['p_fail_note']}")
+            for w in d.get("p_fail_warnings", ()):
+                print(f"       warning: {w}")
     n_out = sum(result["out_of_training_range_samples"].values())
     if n_out:
         print(f"  note: {n_out} samples lay outside the surrogate's training range")
+    n_pf = sum(result.get("p_fail_out_of_training_range_points", {}).values())
+    if n_pf:
+        print(f"  note: {n_pf} of the rare-event points lay outside the surrogate's training "
+              "range (the tail the probability comes from: check it with frog validate)")
     return 0
+
+
+_PF_NAMES = {"mc": "Monte Carlo", "is": "importance sampling", "subset": "subset simulation"}
 
 
 def _survival(text: str) -> float:
@@ -110,6 +132,13 @@ def _register_life(sub) -> None:
                    help="vehicles per day, e.g. passenger=640,freight=1500 (the default)")
     p.add_argument("--target-years", type=float, default=None,
                    help="report P(life < target) with a confidence interval")
+    p.add_argument("--pf-method", default=None, metavar="{auto,mc,is,subset}",
+                   help="how P(life < target) is estimated: auto (default: Monte Carlo, "
+                        "switching to subset simulation where it sees < 100 failures), mc, "
+                        "is (importance sampling around every design point) or subset")
+    p.add_argument("--pf-samples", type=int, default=None,
+                   help="importance samples, or subset-simulation samples per level "
+                        "(default 10000)")
     p.add_argument("--cycles", choices=("peak", "rainflow"), default=None,
                    help="load cycles: the section's peak per axle (default) or rainflow")
     p.add_argument("--life-settings", metavar="FILE", default=None,

@@ -87,6 +87,8 @@ def life_query(
     method: str = "mc",
     interval_samples: int = INTERVAL_SAMPLES,
     keep_samples: int = 0,
+    pf_method: str = "auto",
+    pf_samples: int | None = None,
 ) -> tuple[dict, object]:
     """Run a life query; returns ``(json_dict, LifeResult)``.
 
@@ -95,6 +97,13 @@ def life_query(
     plus, per level, ``life_years`` (quantiles at the critical section for the traffic),
     ``surrogate_interval`` (members' min/max of those quantiles), the samples beyond the
     surrogate's training range, and what produced the answer (models, settings, seed).
+
+    With ``target_years``, P(life < target) per level is answered by ``pf_method``
+    (:mod:`reliability.failure_probability`: ``auto`` = Monte Carlo switching to subset
+    simulation below 100 failing samples, ``mc``, ``is``, ``subset``; ``pf_samples``
+    importance samples or subset samples per level): ``p_fail_rail``/``p_fail_rail_ci``
+    are that method's answer, ``p_fail_method``, ``p_fail_surrogate_evaluations`` and
+    ``p_fail_mc*`` (the Monte Carlo count) say how it was reached.
     """
     t0 = time.perf_counter()
     st = settings or LifeSettings()
@@ -107,6 +116,11 @@ def life_query(
         raise ParameterError(f"--traffic: no vehicles per day given for {', '.join(missing)}")
     tm = TrafficMix.from_counts({v: tm.vehicles_per_day[tm.vehicles.index(v)] for v in vehicles},
                                 {v: tm.gross_tonnes[tm.vehicles.index(v)] for v in vehicles})
+    from .failure_probability import DEFAULT_PF_SAMPLES, check_pf_method
+
+    pf_method = check_pf_method(pf_method)
+    pf_samples = int(check_number("--pf-samples", DEFAULT_PF_SAMPLES if pf_samples is None
+                                  else pf_samples, 100, 1e8, integer=True))
     if target_years is not None:
         target_years = float(check_number("--target-years", target_years, 0, 1e4, lo_open=True))
     if levels is not None:  # unknown levels are refused before any model is loaded
@@ -168,6 +182,9 @@ def life_query(
             d["surrogate_interval_life_years"] = {
                 k: [float(tm.life_years(a)), float(tm.life_years(b))]
                 for k, (a, b) in d["surrogate_interval_life_passages"].items()}
+    if target_years is not None:
+        _add_failure_probabilities(result, main, predictor, vehicles, dists, st, tm,
+                                   target_years, pf_method, pf_samples, seed, out_of_range)
     result.update(
         vehicle=vehicle,
         out_of_training_range_samples=out_of_range,
@@ -181,3 +198,26 @@ def life_query(
         wall_s=round(time.perf_counter() - t0, 3),
     )
     return result, main
+
+
+def _add_failure_probabilities(result, main, predictor, vehicles, dists, st, tm, target_years,
+                               pf_method, pf_samples, seed, out_of_range) -> None:
+    """P(life < target) per level by ``pf_method`` into ``result["levels"]`` (the rare-event
+    points are counted apart from the Monte Carlo samples' out-of-range count)."""
+    from .failure_probability import failure_probabilities
+
+    before = dict(out_of_range)
+    L = len(main.levels)
+    counts = [int(round(p * main.samples)) for p in main.rail_p_fail]
+    pf = failure_probabilities({v: predictor(v) for v in vehicles}, dists, st, tm,
+                               target_years=target_years, levels=main.levels,
+                               mc_failures=counts, mc_samples=main.samples,
+                               mc_ci=[main.rail_p_fail_ci[i] for i in range(L)],
+                               method=pf_method, samples=pf_samples, seed=seed,
+                               confidence=main.confidence)
+    for lv in main.levels:
+        result["levels"][f"{lv:g}"].update(pf[f"{lv:g}"])
+    result["p_fail_out_of_training_range_points"] = {
+        v: out_of_range[v] - before[v] for v in vehicles}
+    out_of_range.update(before)
+    result["pf_method"] = pf_method

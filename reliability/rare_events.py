@@ -168,8 +168,9 @@ def form(g: LimitState, d: int, *, u0=None, fd_step: float = 1e-4, tol: float = 
     tol : float
         Convergence on the design point's change and on |g|/|g(u0)|.
     warn : bool
-        Log a warning when the iteration does not converge (multi-start searches, where
-        starts on a kink of a series system are expected not to, pass False).
+        Log a warning when the iteration does not converge, and refuse a flat g (zero
+        gradient); with False both return an unconverged result (multi-start searches,
+        where starts on a kink of a series system or on a flat region are expected).
 
     Notes
     -----
@@ -194,7 +195,10 @@ def form(g: LimitState, d: int, *, u0=None, fd_step: float = 1e-4, tol: float = 
                 return FormResult(np.zeros(d), 0.0, n_eval, True)
         gn2 = float(grad @ grad)
         if gn2 == 0:
-            raise ParameterError("form: zero gradient of the limit state (flat g)")
+            if warn:
+                raise ParameterError("form: zero gradient of the limit state (flat g)")
+            # a flat start (e.g. beyond a truncation): no design point from here
+            return FormResult(u, float(np.linalg.norm(u)), n_eval, False)
         u_hlrf = ((grad @ u - gu) / gn2) * grad
         step = u_hlrf - u
         # merit m(u) = ½‖u‖² + c|g(u)|, c > ‖u‖/‖∇g‖ makes the HL-RF step a descent direction
@@ -288,8 +292,10 @@ def _same_point(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
 
 def multi_start_form(g: LimitState, d: int, *, n_random: int | None = None, radius: float = 3.0,
                      seed: SeedLike = None, same_tol: float = 0.1, starts=None,
-                     **form_kwargs) -> list[FormResult]:
-    """Distinct design points of ``g`` found by HL-RF from several starts.
+                     **form_kwargs) -> tuple[list[FormResult], int]:
+    """Distinct design points of ``g`` found by HL-RF from several starts, and the number
+    of limit-state evaluations the search took (all starts iterate together, one batch
+    of evaluations per step).
 
     Starts (all at distance ``radius``): the origin, ``± eᵢ`` for every axis, for d ≤ 7
     the diagonals ``(± eᵢ ± eⱼ)/√2`` of every pair of axes, and ``n_random`` (default 2d)
@@ -320,23 +326,81 @@ def multi_start_form(g: LimitState, d: int, *, n_random: int | None = None, radi
             pts += list(r * v / np.linalg.norm(v, axis=1, keepdims=True))
     else:
         pts = [np.asarray(p, dtype=np.float64).reshape(d) for p in starts]
+    n_eval = 1
+    if _eval(g, np.zeros((1, d)))[0] <= 0:  # failure more likely than not: no design point
+        return [], n_eval
+    U, conv, ev = _form_many(g, np.array(pts), **form_kwargs)
+    n_eval += ev
     found: list[FormResult] = []
-    n_eval = 0
-    for p0 in pts:
-        fr = form(g, d, u0=p0, warn=False, **form_kwargs)
-        n_eval += fr.n_evaluations
-        if not fr.converged or fr.beta <= 0:
-            continue
-        if not any(_same_point(fr.design_point, f.design_point, same_tol) for f in found):
-            found.append(fr)
+    for u, ok in zip(U, conv):
+        b = float(np.linalg.norm(u))
+        if ok and b > 0 and not any(_same_point(u, f.design_point, same_tol) for f in found):
+            found.append(FormResult(u.copy(), b, 0, True))  # the count is the search's
     found.sort(key=lambda f: f.beta)
-    # the evaluations of all starts are charged to the first result's count
-    if found:
-        f0 = found[0]
-        found[0] = FormResult(f0.design_point, f0.beta, n_eval, f0.converged)
-    else:
+    if not found:
         log.warning("form: no start converged to a design point")
-    return found
+    return found, n_eval
+
+
+def _form_many(g: LimitState, U0: np.ndarray, *, fd_step: float = 1e-4, tol: float = 1e-6,
+               max_iter: int = 100) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`form`'s iHLRF iteration from every row of ``U0`` at once (one batch of
+    limit-state evaluations per step for all unconverged starts).  Returns the end
+    points, which converged, and the number of evaluations."""
+    h = float(check_number("form.fd_step", fd_step, 0, lo_open=True))
+    U = np.array(U0, dtype=np.float64)
+    S, d = U.shape
+    eye = np.eye(d)
+    active = np.ones(S, dtype=bool)
+    conv = np.zeros(S, dtype=bool)
+    g0 = np.ones(S)
+    n_eval = 0
+    for it in range(int(max_iter)):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        u = U[idx]
+        m = idx.size
+        pts = np.concatenate([u[:, None, :], u[:, None, :] + h * eye[None]], axis=1)
+        vals = _eval(g, pts.reshape(m * (d + 1), d)).reshape(m, d + 1)
+        n_eval += m * (d + 1)
+        gu, grad = vals[:, 0], (vals[:, 1:] - vals[:, :1]) / h
+        if it == 0:
+            g0[idx] = np.where(gu != 0, np.abs(gu), 1.0)
+        gn2 = np.einsum("ij,ij->i", grad, grad)
+        flat = gn2 == 0
+        if flat.any():  # a flat start: no design point from there
+            active[idx[flat]] = False
+            keep = ~flat
+            idx, u, gu, grad, gn2, m = idx[keep], u[keep], gu[keep], grad[keep], gn2[keep], int(keep.sum())
+            if m == 0:
+                continue
+        un = np.linalg.norm(u, axis=1)
+        step = ((np.einsum("ij,ij->i", grad, u) - gu) / gn2)[:, None] * grad - u
+        c = 2.0 * np.maximum(un / np.sqrt(gn2), 1.0 / np.sqrt(gn2)) + 1.0
+        merit0 = 0.5 * un * un + c * np.abs(gu)
+        lam = np.ones(m)
+        cand = u + step
+        gc = np.empty(m)
+        todo = np.ones(m, dtype=bool)
+        for _ls in range(30):
+            t = np.flatnonzero(todo)
+            cand[t] = u[t] + lam[t, None] * step[t]
+            gc[t] = _eval(g, cand[t])
+            n_eval += t.size
+            ok = (0.5 * np.einsum("ij,ij->i", cand[t], cand[t]) + c[t] * np.abs(gc[t])
+                  <= merit0[t] + 1e-12 * merit0[t]) | (lam[t] < 1e-6)
+            todo[t[ok]] = False
+            if not todo.any():
+                break
+            lam[todo] *= 0.5
+        du = np.linalg.norm(cand - u, axis=1)
+        U[idx] = cand
+        done = (du <= tol * np.maximum(1.0, np.linalg.norm(cand, axis=1))) & \
+            (np.abs(gc) <= np.maximum(tol * g0[idx], 1e-12))
+        conv[idx[done]] = True
+        active[idx[done]] = False
+    return U, conv, n_eval
 
 
 def _mixture_log_density(u: np.ndarray, means: np.ndarray, log_w: np.ndarray) -> np.ndarray:
@@ -392,8 +456,8 @@ def mixture_importance_sampling(
     search_rng, rng = as_generator(seed).spawn(2)
     n_eval = 0
     if design_points is None:
-        found = multi_start_form(g, d, **{"seed": search_rng, **fkw})
-        n_eval += found[0].n_evaluations if found else 0
+        found, ev = multi_start_form(g, d, **{"seed": search_rng, **fkw})
+        n_eval += ev
         # an origin inside the failure domain: no design point, sample φ itself
         pts = [f.design_point for f in found]
     else:
@@ -409,17 +473,17 @@ def mixture_importance_sampling(
         # look for the design points of the uncovered failing samples (largest weight
         # first, mutually distinct): FORM from each, or, where FORM does not converge to a
         # new point, the limit-state crossing on the ray from the origin through it
-        new = []
         fk = {k: v for k, v in fkw.items() if k not in ("starts", "n_random", "radius", "seed")}
+        starts = []
         for u0 in uncovered:
-            if len(new) >= 5:
-                break
-            if any(np.linalg.norm(u0 - q) <= far for q in new):
-                continue
-            fr = form(g, d, u0=u0, warn=False, **fk)
-            n_eval += fr.n_evaluations
-            cand = fr.design_point if (fr.converged and fr.beta > 0) else None
-            if cand is None or any(_same_point(cand, q, 0.1) for q in pts + new):
+            if len(starts) < 5 and not any(np.linalg.norm(u0 - q) <= far for q in starts):
+                starts.append(u0)
+        ends, conv, ev = _form_many(g, np.array(starts), **fk)
+        n_eval += ev
+        new = []
+        for u0, cand, ok in zip(starts, ends, conv):
+            if not ok or not np.linalg.norm(cand) > 0 or any(
+                    _same_point(cand, q, 0.1) for q in pts + new):
                 cand, ev = _ray_crossing(g, u0)
                 n_eval += ev
             if cand is not None and not any(_same_point(cand, q, 0.1) for q in pts + new):

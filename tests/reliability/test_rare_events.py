@@ -161,7 +161,8 @@ def test_multi_start_form_finds_all_four_design_points(c):
     """The exact design points: ±(1, 1)·3/√2 (β = 3) on the two curved branches and
     ±(1, −1)·c/(2√2) (β = c/2, the distance to the line x1 − x2 = ∓c/√2) on the two
     linear ones."""
-    found = multi_start_form(four_branch(c), 2, seed=0)
+    found, n_eval = multi_start_form(four_branch(c), 2, seed=0)
+    assert 0 < n_eval < 5000
     assert len(found) == 4
     exact = [np.array(p) for p in ((1, 1), (-1, -1))]
     betas = sorted(f.beta for f in found)

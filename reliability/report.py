@@ -61,6 +61,9 @@ DEFAULT_VALIDATION = Path("out") / "validate" / "validation.json"
 DEFAULT_SAMPLES = 1_000_000
 #: surrogate samples behind the box plots of the peak stress along the rail
 BOX_SAMPLES = 20_000
+#: Target of the report's table P(life < target) by method (years): between the lives of
+#: the 99.99 % and the 99 % curve for the default traffic, so one level is rare.
+REPORT_TARGET_YEARS = 5.0
 #: Sobol' base samples: n (d + 2) = 9 n surrogate evaluations per vehicle
 SOBOL_BASE_SAMPLES = 4096
 #: the level whose critical section the sensitivity analysis looks at (the result is the
@@ -138,6 +141,33 @@ def _life_block(result, lres) -> dict[str, Any]:
         }
         out[key] = blk
     return out
+
+
+def _pf_by_method(life_query, mc_json, *, model_dir, traffic, seed, settings, target_years,
+                  pf_samples) -> dict[str, Any]:
+    """P(mix rail life < target) per survival level by Monte Carlo (the report's own life
+    query), importance sampling and subset simulation, and what ``auto`` picks."""
+    from .failure_probability import MIN_MC_FAILURES
+
+    runs = {"mc": mc_json}
+    for m in ("is", "subset"):  # the Monte Carlo part of these queries is not used
+        runs[m], _ = life_query("mix", model_dir=model_dir, samples=1000, traffic=traffic,
+                                seed=seed, settings=settings, interval_samples=0,
+                                target_years=target_years, pf_method=m, pf_samples=pf_samples)
+    levels = {}
+    for lv, d in mc_json["levels"].items():
+        row = {}
+        for m, r in runs.items():
+            e = r["levels"][lv]
+            row[m] = {"p": e["p_fail_rail"], "ci": e["p_fail_rail_ci"],
+                      "cov": e.get("p_fail_cov"),
+                      "surrogate_evaluations": e["p_fail_surrogate_evaluations"],
+                      "warnings": e.get("p_fail_warnings", [])}
+        row["auto"] = "mc" if d["p_fail_mc_failures"] >= MIN_MC_FAILURES else "subset"
+        row["mc_failures"] = d["p_fail_mc_failures"]
+        levels[lv] = row
+    return {"target_years": target_years, "mc_samples": mc_json["samples"],
+            "min_mc_failures": MIN_MC_FAILURES, "levels": levels}
 
 
 def _finite(v) -> float | None:
@@ -285,7 +315,9 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                  life_settings: LifeSettings | None = None,
                  box_samples: int = BOX_SAMPLES, sobol_samples: int = SOBOL_BASE_SAMPLES,
                  interval_samples: int | None = None, solver_settings=None,
-                 command: str | None = None, progress=None) -> dict[str, Any]:
+                 command: str | None = None, progress=None,
+                 target_years: float = REPORT_TARGET_YEARS,
+                 pf_samples: int | None = None) -> dict[str, Any]:
     """Compute everything the report shows, write ``report.json``, the PNGs and ``report.html``.
 
     Parameters
@@ -308,6 +340,9 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
         is reused from ``simulate_root`` only with the production settings
     command : the command line recorded on the page
     progress : optional callable ``progress(text)`` told what is being computed
+    target_years : the target of the table P(life < target) by method (traffic mix)
+    pf_samples : importance samples / subset samples per level of that table (default
+        ``frog life``'s)
 
     Returns
     -------
@@ -326,6 +361,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     t0 = time.perf_counter()
     samples = int(check_number("--samples", samples, 1000, 1e9, integer=True))
     seed = int(check_number("--seed", seed, 0, 2 ** 63 - 1, integer=True))
+    target_years = float(check_number("--target-years", target_years, 0, 1e4, lo_open=True))
     box_samples = int(check_number("box_samples", box_samples, 100, 1e7, integer=True))
     sobol_samples = int(check_number("sobol_samples", sobol_samples, 16, 1e6, integer=True))
     st = life_settings or LifeSettings()
@@ -443,12 +479,17 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     # the traffic mix: what `frog life` answers by default
     say("traffic mix: life query")
     mj, mres = life_query("mix", model_dir=model_dir, samples=samples, traffic=traffic, seed=seed,
-                          settings=st, interval_samples=isamp)
+                          settings=st, interval_samples=isamp, target_years=target_years,
+                          pf_method="mc")
     mix_life = _life_block(mj, mres)
     sec = models[vehicles[0]].sections_m
     report["mix"] = {"traffic": mj.get("traffic"), "life": mix_life, "samples": mj["samples"],
                      "wall_s": mj["wall_s"],
                      "out_of_training_range_samples": mj["out_of_training_range_samples"]}
+    say("traffic mix: P(life < target) by method")
+    report["mix"]["p_fail_by_method"] = _pf_by_method(
+        life_query, mj, model_dir=model_dir, traffic=traffic, seed=seed, settings=st,
+        target_years=target_years, pf_samples=pf_samples)
     figures["mix-life_along_rail"] = _fig_life_along_rail(sec, mix_life, figdir / "mix-life_along_rail.png",
                                                           "traffic mix")
     figures["mix-life_histograms"] = _fig_histograms(mix_life, figdir / "mix-life_histograms.png",
@@ -725,7 +766,30 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
         w(f"<tr><td>{_e(lv)} %</td><td>{num(_ptr(*lb, 'critical_section_m'), '.2f')}</td>"
           + "".join(f"<td>{num(_ptr(*lb, 'life_years_quantiles', q))}</td>" for q in ("p0.1", "p1", "p5", "p50"))
           + f"<td>{num(_ptr(*lb, 'expected_life_years'))}</td></tr>")
-    w("</table><div class='grid'>" + pg.fig("mix-life_along_rail", "Life along the rail, traffic mix")
+    w("</table>")
+    pfm = r["mix"].get("p_fail_by_method")
+    if pfm:
+        names = {"mc": "Monte Carlo", "is": "importance sampling", "subset": "subset simulation"}
+        w(f"<h3>P(life &lt; {num(_ptr('mix', 'p_fail_by_method', 'target_years'), 'g')} years) "
+          "by method</h3><table><tr><th>survival</th>"
+          + "".join(f"<th>{names[m]}</th>" for m in ("mc", "is", "subset"))
+          + "<th>auto uses</th></tr>")
+        for lv in levels:
+            b = ("mix", "p_fail_by_method", "levels", lv)
+            cells = "".join(
+                f"<td>{num(_ptr(*b, m, 'p'))} [{num(_ptr(*b, m, 'ci', '0'))}, "
+                f"{num(_ptr(*b, m, 'ci', '1'))}]<br><small>{num(_ptr(*b, m, 'surrogate_evaluations'), ',.0f')} "
+                f"evaluations</small>{'<br><small>⚠ ' + _e('; '.join(pfm['levels'][lv][m]['warnings'])) + '</small>' if pfm['levels'][lv][m]['warnings'] else ''}</td>"
+                for m in ("mc", "is", "subset"))
+            w(f"<tr><td>{_e(lv)} %</td>{cells}<td>{_e(names[pfm['levels'][lv]['auto']])} "
+              f"({num(_ptr(*b, 'mc_failures'), ',.0f')} MC failures)</td></tr>")
+        w(f"</table><p class='note'>95 % intervals.  Monte Carlo: {num(_ptr('mix', 'p_fail_by_method', 'mc_samples'), ',.0f')} "
+          "samples, Clopper–Pearson; importance sampling: a mixture around every design point "
+          "found by multi-start FORM; subset simulation: p0 = 0.1, CoV with the chains' "
+          f"correlation.  <code>frog life --target-years T</code> uses Monte Carlo and switches to "
+          f"subset simulation where it sees fewer than {num(_ptr('mix', 'p_fail_by_method', 'min_mc_failures'), 'd')} "
+          "failing samples.</p>")
+    w("<div class='grid'>" + pg.fig("mix-life_along_rail", "Life along the rail, traffic mix")
       + pg.fig("mix-life_histograms", "Life at the critical section, traffic mix") + "</div>")
 
     # ---- validation
@@ -868,7 +932,7 @@ def _cmd_report(args) -> int:
 
     rep = build_report(args.out, model_dir=args.model, validation=args.validation,
                        samples=args.samples, seed=args.seed, simulate_root=args.passages,
-                       command=command, progress=progress)
+                       command=command, progress=progress, target_years=args.target_years)
     if args.json:
         print_json(rep)
         return 0
@@ -901,6 +965,9 @@ def add_report_command(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
                    help=f"Monte Carlo samples per life query (default {DEFAULT_SAMPLES:g})")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--target-years", type=float, default=REPORT_TARGET_YEARS,
+                   help="target of the table P(life < target) by method "
+                        f"(default {REPORT_TARGET_YEARS:g} years)")
     p.add_argument("--passages", metavar="DIR", default="out",
                    help="reuse DIR/simulate-VEHICLE/passage.npz when it is the nominal case "
                         "(default out; else the solver runs)")

@@ -225,3 +225,24 @@ def test_life_numbers_are_those_of_frog_life(report):
         assert set(top) == {"speed_kmh", "car_body_mass_kg"}
         assert ind["car_body_mass_kg"]["total"] > 2 * ind["speed_kmh"]["total"]
         assert sum(ind[n]["total"] for n in INPUT_NAMES if n not in top) < 0.1
+
+
+def test_p_fail_by_method_table(report):
+    """The table P(life < T) by method: for every level the Monte Carlo entry is the
+    report's own Monte Carlo count (its Clopper–Pearson interval around k/n), each
+    method's estimate lies inside its own interval, and `auto` names subset simulation
+    exactly where Monte Carlo saw fewer than 100 failing samples."""
+    root, _ = report
+    doc = json.loads((root / "out" / "report.json").read_text())
+    t = doc["mix"]["p_fail_by_method"]
+    assert t["target_years"] == 5.0 and t["mc_samples"] == FAST["samples"]
+    page = (root / "out" / "report.html").read_text()
+    assert "by method</h3>" in page
+    for lv, row in t["levels"].items():
+        mc = row["mc"]
+        assert mc["p"] == pytest.approx(row["mc_failures"] / t["mc_samples"], rel=1e-12)
+        assert mc["surrogate_evaluations"] == t["mc_samples"]
+        for m in ("mc", "is", "subset"):
+            lo, hi = row[m]["ci"]
+            assert lo <= row[m]["p"] <= hi, (lv, m, row[m])
+        assert row["auto"] == ("mc" if row["mc_failures"] >= 100 else "subset")

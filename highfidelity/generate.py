@@ -308,6 +308,9 @@ def _open_client(scheduler: str | None, workers: int | None):
     with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
+        from .worker_lifetime import DieWithDriver  # imports distributed: only here
+
+        client.register_plugin(DieWithDriver(os.getpid()))
         yield client, k, f"local cluster of {k} processes"
 
 

@@ -11,7 +11,8 @@ Added here: Ctrl-C (SIGINT) of ``frog generate`` — in the default tier in-proc
 signal is raised in the client right after a part is written, so the test is
 deterministic and cheap), in the slow tier as a terminal delivers it (SIGINT to the
 whole process group of a real ``frog generate --workers 2``); and ``kill -9`` of the
-driver process alone, which leaves its worker processes orphaned (slow tier).
+driver process alone, whose workers then die with it (slow tier; the default tier checks
+the mechanism with GIL-holding cases in tests/highfidelity/test_worker_lifetime.py).
 
 The reference for "nothing lost, nothing twice" is the design: the dataset's case ids
 plus its failures' ids equal the design's ids, one part file per case, inputs equal the
@@ -168,9 +169,9 @@ def test_ctrl_c_of_frog_generate_process_group(tmp_path):
 
 @pytest.mark.slow
 def test_kill_9_of_the_driver_alone(tmp_path):
-    """SIGKILL of the driver process only: its workers are orphaned (they may still be
-    computing), but only the driver writes parts, so the rerun — while the orphans may
-    still be alive — completes with every case exactly once."""
+    """SIGKILL of the driver process only: its workers die with it within 10 s (they
+    would otherwise finish the passage in flight), and the rerun completes with every
+    case exactly once."""
     design, settings, out = _setup(tmp_path, n=8, seed=23)
     log_path = tmp_path / "log.txt"
     proc = _frog_generate(design, settings, out, log_path)
@@ -178,6 +179,7 @@ def test_kill_9_of_the_driver_alone(tmp_path):
         _wait_for_parts(proc, out, 2, log_path)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
+        assert _wait_group_gone(proc.pid, timeout=10), "workers outlived the killed driver"
         before = _parts(out)
         assert 2 <= len(before) < 9 and not (out / "manifest.json").exists()
         rerun = _frog_generate(design, settings, out, tmp_path / "log2.txt")

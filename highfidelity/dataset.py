@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .digest import check_digest, with_digest
 from .inputs import INPUT_NAMES
 from .params import ParameterError, atomic_open, atomic_write_text  # re-exported
 
@@ -128,8 +129,8 @@ def write_dataset(directory: str | Path, rows: list[dict], failures: list[dict],
         with atomic_open(d / name, "wb") as f:
             pq.write_table(table, f)
         sums[name] = sha256_file(d / name)
-    manifest = dict(manifest, format=DATASET_FORMAT, sha256=sums, n_cases=len(rows),
-                    n_failed=len(failures))
+    manifest = with_digest(dict(manifest, format=DATASET_FORMAT, sha256=sums,
+                                n_cases=len(rows), n_failed=len(failures)))
     atomic_write_text(d / MANIFEST_FILE, json.dumps(manifest, indent=2, allow_nan=False))
     return d
 
@@ -141,7 +142,8 @@ def load_dataset(directory: str | Path) -> Dataset:
     ------
     ParameterError
         One line naming the dataset and the problem: directory or file missing, manifest
-        not JSON / wrong format / lacking a key, a Parquet file whose SHA-256 differs from
+        not JSON / wrong format / without or not matching its content digest
+        (:mod:`highfidelity.digest`) / lacking a key, a Parquet file whose SHA-256 differs from
         the manifest's (modified, truncated, from another run), unreadable Parquet, missing
         columns, case counts or section counts that disagree with the manifest, duplicate
         case ids, non-finite inputs or stresses.
@@ -163,6 +165,7 @@ def load_dataset(directory: str | Path) -> Dataset:
     if not isinstance(manifest, dict) or manifest.get("format") != DATASET_FORMAT:
         got = manifest.get("format") if isinstance(manifest, dict) else None
         raise ParameterError(f"dataset {d}: unsupported format {got!r}, expected {DATASET_FORMAT!r}")
+    check_digest(manifest, f"dataset {d}", MANIFEST_FILE)
     for key in ("sha256", "sections_m", "vehicle", "n_cases", "n_failed"):
         if key not in manifest:
             raise ParameterError(f"dataset {d}: manifest lacks {key!r}")

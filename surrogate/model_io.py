@@ -9,9 +9,10 @@ A model directory holds
 * ``model.json`` — format, vehicle, input names, units and training ranges, section
   positions, the network shape, scaler parameters as plain numbers, the target
   definitions with their life parameters, dataset checksums, metrics, package versions,
-  seeds, and the SHA-256 of the weights file.
+  seeds, the SHA-256 of the weights file and ``content_sha256``, the digest of all of
+  this (:mod:`highfidelity.digest`).
 
-:func:`load_model` verifies the format, the checksum, every tensor's name, shape and
+:func:`load_model` verifies the format, the metadata's digest, the weights' checksum, every tensor's name, shape and
 finiteness, and (optionally) that the model's sections, inputs and vehicle are those the
 caller works with; every failure is a one-line :class:`ParameterError`.  No file of any
 other kind is ever opened.
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from highfidelity.dataset import atomic_write_text, sha256_file
+from highfidelity.digest import check_digest, with_digest
 from highfidelity.params import ParameterError
 
 from .model import MODEL_FORMAT, SurrogateModel
@@ -66,6 +68,7 @@ def save_model(model: SurrogateModel, directory: str | Path) -> Path:
     meta.update(format=MODEL_FORMAT, n_members=model.n_members,
                 network=model.net_config.to_dict(), scaling=model.scaling.to_dict(),
                 weights_file=WEIGHTS_FILE, weights_sha256=sha256_file(d / WEIGHTS_FILE))
+    meta = with_digest(meta)  # over the metadata, which holds the weights' checksum
     atomic_write_text(d / METADATA_FILE, json.dumps(meta, indent=2, allow_nan=False))
     model.metadata = meta
     return d
@@ -105,6 +108,7 @@ def load_model(directory: str | Path, *, sections_m=None, input_names=None,
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
         got = meta.get("format") if isinstance(meta, dict) else None
         raise ParameterError(f"model {d}: unsupported format {got!r}, expected {MODEL_FORMAT!r}")
+    check_digest(meta, f"model {d}", METADATA_FILE)
     if not wpath.is_file():
         raise ParameterError(f"model {d}: {WEIGHTS_FILE} missing")
     if sha256_file(wpath) != meta.get("weights_sha256"):

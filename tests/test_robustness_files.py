@@ -38,6 +38,7 @@ import pytest
 
 from highfidelity.dataset import atomic_write_text, load_dataset, write_dataset
 from highfidelity.design import load_design, make_design, save_design
+from highfidelity.digest import with_digest
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
 from highfidelity.passage import PASSAGE_FORMAT, Passage
@@ -475,7 +476,7 @@ def test_model_non_finite_weights_refused(saved_model):
     save_file(t, str(saved_model / WEIGHTS_FILE))
     meta = json.loads((saved_model / METADATA_FILE).read_text())
     meta["weights_sha256"] = sha256_file(saved_model / WEIGHTS_FILE)
-    (saved_model / METADATA_FILE).write_text(json.dumps(meta))
+    (saved_model / METADATA_FILE).write_text(json.dumps(with_digest(meta)))
     with pytest.raises(ParameterError, match="NaN or inf"):
         load_model(saved_model)
 

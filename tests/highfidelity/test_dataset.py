@@ -15,6 +15,7 @@ from highfidelity.dataset import (
     CASES_FILE, DATASET_FORMAT, FAILURES_FILE, MANIFEST_FILE, load_dataset, sha256_file, write_dataset,
 )
 from highfidelity.design import make_design
+from highfidelity.digest import with_digest
 from highfidelity.generate import run_case
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
@@ -83,14 +84,16 @@ def test_empty_failures_and_all_failed(tmp_path, solver_rows):
         write_dataset(tmp_path / "c", rows, [dict(fail[0], case_id=rows[0]["case_id"])], _manifest(solver_rows))
 
 
-def _edit_manifest(d, **changes):
+def _edit_manifest(d, sign=True, **changes):
+    """Edit the manifest; ``sign``: re-sign it (a consistent but wrong writer, which the
+    deeper checks must catch), else leave the old digest (a hand edit)."""
     m = json.loads((d / MANIFEST_FILE).read_text())
     for k, v in changes.items():
         if v is None:
             m.pop(k)
         else:
             m[k] = v
-    (d / MANIFEST_FILE).write_text(json.dumps(m))
+    (d / MANIFEST_FILE).write_text(json.dumps(with_digest(m) if sign else m))
 
 
 def _flip_byte(path, where=0.5):
@@ -104,7 +107,7 @@ def _rewrite_with_checksum(d, name, table):
     pq.write_table(table, d / name)
     m = json.loads((d / MANIFEST_FILE).read_text())
     m["sha256"][name] = sha256_file(d / name)
-    (d / MANIFEST_FILE).write_text(json.dumps(m))
+    (d / MANIFEST_FILE).write_text(json.dumps(with_digest(m)))
 
 
 DAMAGES = {
@@ -112,6 +115,11 @@ DAMAGES = {
     "manifest_truncated": (lambda d: (d / MANIFEST_FILE).write_text((d / MANIFEST_FILE).read_text()[:40]),
                            "not valid JSON"),
     "manifest_format": (lambda d: _edit_manifest(d, format="frog-fatigue/dataset/0"), "unsupported format"),
+    "manifest_in_range_edit": (lambda d: _edit_manifest(d, sign=False, sections_m=[
+        x + 1e-3 for x in json.loads((d / MANIFEST_FILE).read_text())["sections_m"]]),
+        "manifest.json does not match its content_sha256"),
+    "manifest_without_digest": (lambda d: _edit_manifest(d, sign=False, content_sha256=None),
+                                "carries no content_sha256.*python -m highfidelity.digest"),
     "manifest_lacks_sha": (lambda d: _edit_manifest(d, sha256=None), "lacks 'sha256'"),
     "manifest_vehicle": (lambda d: _edit_manifest(d, vehicle={"name": "tram"}), "unknown vehicle 'tram'"),
     "manifest_n_cases": (lambda d: _edit_manifest(d, n_cases=3), "2 cases in cases.parquet, manifest says 3"),
@@ -178,3 +186,36 @@ def test_cycle_floor_keeps_the_exact_subset(solver_rows):
         np.testing.assert_array_equal(floored["cycles_counts"][s], np.asarray(row["cycles_counts"][s])[keep])
         n_full, n_kept = n_full + r.size, n_kept + int(keep.sum())
     assert 0 < n_kept < n_full
+
+
+def test_legacy_dataset_upgraded_by_the_digest_command(dataset, capsys):
+    """A manifest from before the digest is refused naming the command; the command
+    checks the Parquet files against the manifest, adds the digest (the one the writer
+    gives, nothing else changed) and the dataset loads."""
+    from highfidelity.digest import DIGEST_KEY, main as digest_main
+
+    m = json.loads((dataset / MANIFEST_FILE).read_text())
+    legacy = {k: v for k, v in m.items() if k != DIGEST_KEY}
+    (dataset / MANIFEST_FILE).write_text(json.dumps(legacy, indent=2))
+    with pytest.raises(ParameterError, match="carries no content_sha256"):
+        load_dataset(dataset)
+    assert digest_main([str(dataset)]) == 0 and "added" in capsys.readouterr().out
+    up = json.loads((dataset / MANIFEST_FILE).read_text())
+    assert up[DIGEST_KEY] == m[DIGEST_KEY] and {k: v for k, v in up.items() if k != DIGEST_KEY} == legacy
+    load_dataset(dataset)
+
+
+def test_shipped_datasets_and_models_carry_a_valid_digest():
+    """Every shipped dataset and model loads (its metadata digest is checked)."""
+    from pathlib import Path
+
+    from surrogate.model_io import load_model
+
+    root = Path(__file__).resolve().parents[2] / "datasets"
+    manifests = sorted(root.glob("*/*/manifest.json"))
+    models = sorted((root / "models").glob("*/model.json"))
+    assert manifests and models
+    for p in manifests:
+        load_dataset(p.parent)
+    for p in models:
+        load_model(p.parent)

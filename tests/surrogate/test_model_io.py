@@ -6,6 +6,7 @@ import pickle
 import numpy as np
 import pytest
 
+from highfidelity.digest import DIGEST_KEY, main as digest_main, with_digest
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
 from surrogate import OutOfRangeWarning, load_model
@@ -75,7 +76,7 @@ def _rewrite_weights(saved, payload: bytes):
     (saved / WEIGHTS_FILE).write_bytes(payload)
     meta = json.loads((saved / METADATA_FILE).read_text())
     meta["weights_sha256"] = sha256_file(saved / WEIGHTS_FILE)   # an attacker controls both
-    (saved / METADATA_FILE).write_text(json.dumps(meta))
+    (saved / METADATA_FILE).write_text(json.dumps(with_digest(meta)))  # and re-signs
 
 
 class _Exploit:
@@ -137,3 +138,59 @@ def test_out_of_range_warns_and_counts(trained, synthetic_data):
         m.predict(np.full((1, 7), np.nan))
     with pytest.raises(ParameterError, match="shape"):
         m.predict(np.ones((2, 6)))
+
+
+
+def test_in_range_metadata_edit_is_refused(saved):
+    """Changing one scaler parameter by 1 % (a plausible, in-range value the other checks
+    cannot tell from the real one) is refused: model.json no longer matches its digest."""
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    load_model(saved)
+    text = json.dumps(meta["scaling"])
+    import re
+    m = re.search(r"-?\d+\.\d+", text)
+    edited = text[:m.start()] + repr(float(m.group()) * 1.01) + text[m.end():]
+    assert edited != text
+    meta["scaling"] = json.loads(edited)
+    (saved / METADATA_FILE).write_text(json.dumps(meta))
+    with pytest.raises(ParameterError, match=f"model.json does not match its {DIGEST_KEY}") as exc:
+        load_model(saved)
+    assert "\n" not in str(exc.value)
+
+
+def test_legacy_model_is_refused_then_upgraded(saved, capsys):
+    """A model.json from before the digest is refused with the one-line upgrade hint;
+    `python -m highfidelity.digest DIR` verifies the weights, adds the digest (touching
+    nothing else) and the model loads; a second run finds it current."""
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    legacy = {k: v for k, v in meta.items() if k != DIGEST_KEY}
+    (saved / METADATA_FILE).write_text(json.dumps(legacy, indent=2))
+    weights = (saved / WEIGHTS_FILE).read_bytes()
+    with pytest.raises(ParameterError, match="carries no content_sha256.*python -m highfidelity.digest"):
+        load_model(saved)
+    assert digest_main([str(saved)]) == 0
+    assert "added" in capsys.readouterr().out
+    upgraded = json.loads((saved / METADATA_FILE).read_text())
+    assert {k: v for k, v in upgraded.items() if k != DIGEST_KEY} == legacy
+    assert upgraded[DIGEST_KEY] == meta[DIGEST_KEY]  # the same digest the writer gives
+    assert (saved / WEIGHTS_FILE).read_bytes() == weights
+    load_model(saved)
+    assert digest_main([str(saved)]) == 0 and "already present" in capsys.readouterr().out
+
+
+def test_upgrade_refuses_to_sign_what_does_not_match(saved, capsys):
+    """The upgrade signs nothing whose weights differ from model.json's checksum, nor a
+    model.json whose digest is present but wrong (exit 2, one line)."""
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    (saved / METADATA_FILE).write_text(json.dumps(dict(meta, **{DIGEST_KEY: "0" * 64})))
+    assert digest_main([str(saved)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "does not match its content_sha256" in err and "\n" not in err
+    legacy = {k: v for k, v in meta.items() if k != DIGEST_KEY}
+    (saved / METADATA_FILE).write_text(json.dumps(legacy))
+    data = bytearray((saved / WEIGHTS_FILE).read_bytes())
+    data[-1] ^= 1
+    (saved / WEIGHTS_FILE).write_bytes(bytes(data))
+    assert digest_main([str(saved)]) == 2
+    assert "not signing it" in capsys.readouterr().err
+    assert DIGEST_KEY not in json.loads((saved / METADATA_FILE).read_text())

@@ -7,9 +7,9 @@
 * A wheel that loses contact: the reference is the run's own longest flight (wheel off
   every rail), measured from the recorded normal forces at the step resolution; with
   ``max_lost_contact_s`` below it the run is refused, above it accepted.
-* Inputs at the extreme tails: corners of the ±4σ input box (the inputs' own
-  truncation) either give finite stresses below the rail steel's tensile strength
-  (1180 MPa, U75V) or are reported as failed — never NaN data.
+* Inputs at the extreme tails: every corner of the ±4σ input box tried (the inputs'
+  own truncation, so the support of the input law) runs, with finite stresses, peaks
+  within a factor 3 of the nominal case's and the all-+4σ corner above it.
 * A dataset generated from a design holding a faulty case lists that case among its
   failures (with the reason) and not among its cases.
 
@@ -101,23 +101,40 @@ def test_wheel_losing_contact_is_detected(passenger_flight):
 
 
 # ------------------------------------------------------------ extreme tails -----
+#: A corner's largest peak over the nominal case's, at most: the +4σ car-body mass raises
+#: the wheel load by under 1.8×, +4σ speed adds dynamic increment; measured 1.6×
+#: (passenger) and 2.6× (freight) at the all-+4σ corner.  More is a numerical fault.
+CORNER_PEAK_FACTOR = 3.0
+
+
 @pytest.mark.parametrize("vehicle", ["passenger", "freight"])
 def test_corners_of_the_input_box(vehicle):
-    """All −4σ, all +4σ and 4 seeded mixed corners of the 7-D ±4σ box."""
+    """All −4σ, all +4σ and 4 seeded mixed corners of the 7-D ±4σ box — the support of
+    the input law, so every one must run: each gives finite stresses, a rail-bottom
+    peak not below the section's minimum, a largest peak under CORNER_PEAK_FACTOR × the
+    nominal case's, and the heavier, faster all-+4σ corner stresses the rail more than
+    the nominal case does."""
     rng = np.random.default_rng(4)
-    corners = [(-1,) * 7, (1,) * 7] + [tuple(rng.choice([-1, 1], 7)) for _ in range(4)]
+    corners = [(-1,) * 7, (1,) * 7] + [tuple(int(v) for v in rng.choice([-1, 1], 7)) for _ in range(4)]
     settings = _json(_settings())
+    nominal = run_case({"case_id": 100, **nominal_inputs(vehicle)}, vehicle, TURNOUT_JSON, settings)
+    assert nominal["status"] == "ok", nominal.get("reason")
+    p0 = float(np.max(nominal["peak_stress_mpa"]))
+    assert p0 > 10.0  # the window reaches the point rail
+    peaks = {}
     for k, signs in enumerate(corners):
         case = {"case_id": k, **_corner(vehicle, signs)}
         Case.from_mapping(case, vehicle=vehicle)  # inside the admissible ranges
         res = run_case(case, vehicle, TURNOUT_JSON, settings)
-        if res["status"] == "failed":
-            assert res["reason"] and "peak_stress_mpa" not in res, res
-            continue
+        assert res["status"] == "ok", (signs, res.get("reason"))
         peak, low = np.asarray(res["peak_stress_mpa"]), np.asarray(res["min_stress_mpa"])
         assert np.all(np.isfinite(peak)) and np.all(np.isfinite(low)), signs
-        assert np.abs(peak).max() < ULTIMATE_STRENGTH_MPA and np.abs(low).max() < ULTIMATE_STRENGTH_MPA
+        assert np.all(low <= peak), signs
+        assert peak.max() < CORNER_PEAK_FACTOR * p0 and -low.min() < CORNER_PEAK_FACTOR * p0, \
+            (signs, peak.max(), low.min(), p0)
         assert all(np.all(np.isfinite(c)) for cc in res["cycles_ranges_mpa"] for c in cc)
+        peaks[signs] = float(peak.max())
+    assert peaks[(1,) * 7] > p0, (peaks, p0)
 
 
 # -------------------------------------------- a faulty case in a generated dataset --

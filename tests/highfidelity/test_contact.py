@@ -5,7 +5,6 @@ Every physics test names its independent reference in its docstring.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -155,19 +154,16 @@ def test_hertz_naive_twin(r_rc):
     assert hc.c_hertz == pytest.approx(c, rel=1e-9)
 
 
-def test_hertz_vectorised_and_fast():
-    """1000 stations in one call match scalar calls and take well under 0.1 s (measured ~0.03 s)."""
+def test_hertz_vectorised():
+    """1000 stations in one call match scalar calls (the call's time, budget 0.1 s, is
+    measured by benchmarks/components.py)."""
     crown = np.linspace(0.01, 0.5, 1000)
-    hertz_constants(0.43, math.inf, crown[:3])  # warm scipy
-    t0 = time.perf_counter()
     hc = hertz_constants(np.full(1000, 0.43), math.inf, crown)
-    elapsed = time.perf_counter() - t0
     assert hc.a1.shape == (1000,)
     for i in (0, 417, 999):
         s = hertz_constants(0.43, math.inf, crown[i])
         np.testing.assert_allclose([hc.a1[i], hc.b1[i], hc.c_hertz[i]], [s.a1, s.b1, s.c_hertz],
                                    rtol=1e-13)
-    assert elapsed < 0.25  # generous against machine load; the budget is 0.1 s
 
 
 def test_hertz_kernels():

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -165,15 +164,13 @@ def test_rectangle_decomposition_on_an_i_shaped_base():
     assert s.height_m == pytest.approx(H - cut, rel=1e-12)
 
 
-def test_sections_along_matches_exact_sections_and_is_fast(geom):
+def test_sections_along_matches_exact_sections(geom):
     """Cached piecewise-cubic values agree with exact sections (rel. < 3e-4; measured
-    ≈ 1e-4 at worst) and 1000 stations, cache build included, take well under a second."""
+    ≈ 1e-4 at worst); the time of 1000 stations with the cache build (budget 1 s) is
+    measured by benchmarks/components.py."""
     g = PointRailGeometry.from_file()  # fresh instance: no cache yet
     x = np.linspace(0.0, 2.0, 1000)
-    t0 = time.perf_counter()
     d = g.sections_along(x)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 1.5  # ~0.25 s on one core; generous for a loaded machine
     assert set(d) == set(SECTION_FIELDS) and d["area_m2"].shape == x.shape
     xs = np.random.default_rng(1).uniform(0.0, g.transition_length_m, 12)
     dd = g.sections_along(xs)

@@ -1,6 +1,5 @@
 """Assembled track model: structure of the matrices, mass conservation, the variable point
 rail, static equilibrium, and ends that neither distort statics nor reflect waves."""
-import time
 
 import numpy as np
 import pytest
@@ -25,12 +24,10 @@ def track():
     return build_track(Turnout.default())
 
 
-def test_build_time_and_size(track):
-    """Assembled once per turnout well under 2 s; narrow band for the explicit mat-vec."""
-    t0 = time.perf_counter()
-    tr = build_track(Turnout.default())
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 2.0
+def test_size(track):
+    """Narrow band for the explicit mat-vec (the build time, budget 2 s, is measured by
+    benchmarks/components.py)."""
+    tr = track
     assert tr.bandwidth() <= 40
     assert tr.K.nnz < 8 * tr.ndof
 

@@ -297,7 +297,7 @@ def multi_start_form(g: LimitState, d: int, *, n_random: int | None = None, radi
     of limit-state evaluations the search took (all starts iterate together, one batch
     of evaluations per step).
 
-    Starts (all at distance ``radius``): the origin, ``± eᵢ`` for every axis, for d ≤ 7
+    Starts (all at distance ``radius``): the origin, ``± eᵢ`` for every axis, for d ≤ 4
     the diagonals ``(± eᵢ ± eⱼ)/√2`` of every pair of axes, and ``n_random`` (default 2d)
     random directions drawn with ``seed`` (or the given ``starts``).  Two design points are the same
     when they differ by less than ``same_tol · max(1, β)``.  Only converged runs that end
@@ -313,7 +313,7 @@ def multi_start_form(g: LimitState, d: int, *, n_random: int | None = None, radi
     if starts is None:
         eye = np.eye(d)
         pts = [np.zeros(d), *(r * eye), *(-r * eye)]
-        if d <= 7:  # the 4·C(d, 2) diagonals of every pair of axes
+        if d <= 4:  # the 4·C(d, 2) diagonals of every pair of axes
             s2 = r / np.sqrt(2.0)
             for i in range(d):
                 for j in range(i + 1, d):

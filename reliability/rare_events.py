@@ -403,6 +403,11 @@ def _form_many(g: LimitState, U0: np.ndarray, *, fd_step: float = 1e-4, tol: flo
     return U, conv, n_eval
 
 
+#: A failing sample up to this far (in u) on the safe side of a design point's tangent
+#: hyperplane counts as explained by it (curved, concave failure domains).
+PLANE_SLACK = 1.0
+
+
 def _mixture_log_density(u: np.ndarray, means: np.ndarray, log_w: np.ndarray) -> np.ndarray:
     """ln Σ_k w_k φ_d(u − μ_k) without the common −d/2 ln 2π."""
     sq = np.square(u[:, None, :] - means[None, :, :]).sum(axis=2)  # (m, K)
@@ -413,7 +418,7 @@ def _mixture_log_density(u: np.ndarray, means: np.ndarray, log_w: np.ndarray) ->
 
 def mixture_importance_sampling(
         g: LimitState, d: int, n: int, *, seed: SeedLike = None, design_points=None,
-        defensive: float = 0.1, max_components: int = 20, refine: int = 1,
+        defensive: float = 0.1, max_components: int = 20, refine: int = 2,
         batch_size: int = 100_000, confidence: float = 0.95,
         form_kwargs: dict | None = None) -> RareEventResult:
     """Importance sampling with a mixture centred on every design point found.
@@ -426,8 +431,9 @@ def mixture_importance_sampling(
     fraction α of the samples.
 
     Failing samples far from every u*_k (farther than the 99.9 % point of the χ_d
-    distance of the component's own samples) whose weight is over ten times the median
-    failing weight mark such a region: FORM is run from up to
+    distance of the component's own samples) that lie more than ``PLANE_SLACK`` on the
+    safe side of every design point's tangent hyperplane ``u·α_k = β_k`` — failures no
+    design point's linearisation predicts — mark such a region: FORM is run from up to
     three of them and, if that finds new design points, the estimate is made again with
     them added (``refine`` rounds, fresh samples, all evaluations counted).  Whatever
     remains uncovered — failing samples far from every design point, or design points
@@ -499,8 +505,9 @@ def mixture_importance_sampling(
                         + ", ".join(f"{np.linalg.norm(q):.3g}" for q in dropped[:5]) + ")")
     if uncovered.size:
         warnings.append(f"{uncovered.shape[0]} failing sample(s) lie far from every design "
-                        "point (an uncovered failure region): the interval may be too narrow; "
-                        "compare with subset simulation")
+                        "point and on the safe side of each one's tangent plane (an uncovered "
+                        "failure region): the interval may be too narrow; compare with subset "
+                        "simulation")
     for w in warnings:
         log.warning("importance sampling: %s", w)
     p, lo, hi, cov, k = res
@@ -544,7 +551,7 @@ def _mixture_is_pass(g, d, n, rng, pts, alpha, bs, conf, far):
     s1 = s2 = 0.0
     k = 0
     done = 0
-    unc_u, unc_w, all_w = [], [], []
+    unc_u, unc_w = [], []
     while done < n:
         m = min(bs, n - done)
         comp = rng.choice(means.shape[0], size=m, p=mix) if means.shape[0] > 1 else np.zeros(m, int)
@@ -555,12 +562,15 @@ def _mixture_is_pass(g, d, n, rng, pts, alpha, bs, conf, far):
         s1 += float(w.sum())
         s2 += float(np.square(w).sum())
         k += int(np.count_nonzero(fail))
-        all_w.append(w[fail])
         if pts and fail.any():
             centres = means[1:] if has_phi else means
             uf = u[fail]
             dist = np.sqrt(np.square(uf[:, None, :] - centres[None, :, :]).sum(axis=2)).min(axis=1)
-            sel = dist > far
+            # beyond (or within PLANE_SLACK of) some design point's tangent hyperplane
+            # u·α_k ≥ β_k: a failure that design point's linearisation predicts
+            bk = np.linalg.norm(centres, axis=1)
+            explained = ((uf @ (centres / bk[:, None]).T) - bk[None, :] >= -PLANE_SLACK).any(axis=1)
+            sel = (dist > far) & ~explained
             unc_u.append(uf[sel])
             unc_w.append(w[fail][sel])
         done += m
@@ -570,12 +580,7 @@ def _mixture_is_pass(g, d, n, rng, pts, alpha, bs, conf, far):
     z = float(stats.norm.ppf(0.5 + conf / 2))
     cov = float(se / p) if p > 0 else float("inf")
     if unc_u:
-        # far *and* heavy: a failing sample the design points explain has a weight like
-        # the others (≲ e^(−β²/2)/share); one from a region no component covers carries
-        # up to 1/α — ten times the median failing weight is the line between the two
         uu, ww = np.concatenate(unc_u), np.concatenate(unc_w)
-        heavy = ww > 10.0 * float(np.median(np.concatenate(all_w)))
-        uu, ww = uu[heavy], ww[heavy]
         uncovered = uu[np.argsort(-ww, kind="stable")]
     else:
         uncovered = np.empty((0, d))

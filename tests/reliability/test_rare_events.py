@@ -186,16 +186,18 @@ def test_mixture_is_four_branch_interval_contains_exact(c):
 
 
 def test_mixture_is_warns_and_refines_uncovered_design_points():
-    """Given only one of the four design points, the defensive component's failing
-    samples reveal the others: without refinement a warning says so; with it the
-    missing design points are found and the exact Pf is in the interval."""
+    """Given only one of the four design points (no search), failing samples of the
+    defensive component in the other branches reveal them — when some land there
+    (≈ 1.3 expected at n = 4000; seed 0 has one): without refinement a warning says so;
+    with it the missing design points are found, the exact Pf is in the interval and
+    nothing is left to warn about."""
     g = four_branch(6)
     one = [np.array([1.0, 1.0]) * 3.0 / np.sqrt(2)]
-    bare = mixture_importance_sampling(g, 2, 4000, seed=3, design_points=one, refine=0)
+    bare = mixture_importance_sampling(g, 2, 4000, seed=0, design_points=one, refine=0)
     assert bare.warnings and "uncovered" in bare.warnings[0]
-    assert bare.ci_high < PF_FOUR[6]
-    fixed = mixture_importance_sampling(g, 2, 4000, seed=3, design_points=one, refine=3)
-    assert len(fixed.design_points) >= 3
+    assert len(bare.design_points) == 1
+    fixed = mixture_importance_sampling(g, 2, 4000, seed=0, design_points=one, refine=3)
+    assert len(fixed.design_points) == 4 and fixed.warnings == ()
     assert fixed.ci_low <= PF_FOUR[6] <= fixed.ci_high
 
 

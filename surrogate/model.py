@@ -7,8 +7,15 @@ This is the interface the reliability layer calls; keep it stable::
     out["peak_stress_mpa"]            # (n, n_sections) float32, ensemble mean
     out["equivalent_stress_mpa"]      # (n, n_sections) float32, ensemble mean
     model.predict_members(x)          # same keys, (K, n, n_sections) per member
+    model.predict_fast(x, targets=("peak_stress_mpa",))   # the distilled student if
+                                      # the model has one, else the ensemble mean
+    model.predict_interval(x)         # mean, members' min–max, calibrated interval
     model.sections_m, model.input_names, model.training_range, model.metadata
     model.count_out_of_range(x)
+    model.calibration                 # surrogate.conformal.Conformal or None
+
+Serving needs numpy only: no torch, scikit-learn or optuna is imported to load or
+evaluate a model (the forward pass is :class:`surrogate.network.EnsembleForward`).
 
 Out of the training range: a neural network extrapolates without any guarantee, so
 :meth:`SurrogateModel.predict` warns (:class:`OutOfRangeWarning`) when any sample lies
@@ -25,6 +32,7 @@ import numpy as np
 
 from highfidelity.params import ParameterError
 
+from .conformal import Conformal
 from .network import EnsembleForward, NetConfig
 from .scaling import Scaling
 from .targets import TARGET_NAMES, TargetSettings
@@ -51,11 +59,19 @@ class SurrogateModel:
     scaling : Scaling
     metadata : dict
         JSON-able; must hold ``input_names``, ``sections_m``, ``training_range``
-        (``{"lo": [...], "hi": [...]}``) and ``targets`` (:class:`TargetSettings` dict).
+        (``{"lo": [...], "hi": [...]}``) and ``targets`` (:class:`TargetSettings` dict);
+        may hold ``calibration`` (:meth:`surrogate.conformal.Conformal.to_dict`: the
+        calibrated predictive interval) and ``student`` (the distilled network's
+        ``network`` description; its layers are ``student``).
+    student : list of (W, b), optional
+        The network distilled from the ensemble (:mod:`surrogate.distill`), scaled units,
+        same scalers.  Without it :meth:`predict_fast` is the ensemble mean.
     """
 
-    def __init__(self, members, net_config: NetConfig, scaling: Scaling, metadata: dict):
+    def __init__(self, members, net_config: NetConfig, scaling: Scaling, metadata: dict,
+                 *, student=None):
         self.members = members
+        self.student = student
         self.net_config = net_config
         self.scaling = scaling
         self.metadata = metadata
@@ -78,7 +94,20 @@ class SurrogateModel:
                 f"{len(TARGET_NAMES)} × {ns} section outputs")
         self.training_range = (lo, hi)
         self.n_out_of_range = 0
+        self.path = None  # set by load_model
         self._forward = EnsembleForward(members, net_config.activation, scaling)
+        cal = metadata.get("calibration")
+        self.calibration = (None if cal is None else
+                            Conformal.from_dict(cal, net_config.n_outputs))
+        self._student = None
+        if student is not None:
+            try:
+                sn = NetConfig(**metadata["student"]["network"])
+            except (KeyError, TypeError):
+                raise ParameterError("model: metadata lacks the student's network") from None
+            if (sn.n_inputs, sn.n_outputs) != (net_config.n_inputs, net_config.n_outputs):
+                raise ParameterError("model: the student's inputs/outputs differ from the ensemble's")
+            self._student = EnsembleForward([student], sn.activation, scaling)
 
     # ------------------------------------------------------------------ info --
     @property
@@ -143,11 +172,70 @@ class SurrogateModel:
                               "training range of the inputs; the network extrapolates there",
                               OutOfRangeWarning, stacklevel=3)
 
-    def _split(self, y: np.ndarray) -> dict[str, np.ndarray]:
+    def _split(self, y: np.ndarray, targets=TARGET_NAMES) -> dict[str, np.ndarray]:
         ns = self.n_sections
         # contiguous arrays: numba kernels downstream compile for C-contiguous input
         return {name: np.ascontiguousarray(y[..., i * ns:(i + 1) * ns])
-                for i, name in enumerate(TARGET_NAMES)}
+                for i, name in enumerate(targets)}
+
+    def _columns(self, targets) -> tuple[tuple[str, ...], list[int] | None]:
+        targets = tuple(targets)
+        unknown = [t for t in targets if t not in TARGET_NAMES]
+        if unknown or not targets:
+            raise ParameterError(f"model: unknown target(s) {unknown}; allowed: "
+                                 f"{', '.join(TARGET_NAMES)}")
+        if targets == TARGET_NAMES:
+            return targets, None
+        ns = self.n_sections
+        cols = [TARGET_NAMES.index(t) * ns + j for t in targets for j in range(ns)]
+        return targets, cols
+
+    @property
+    def has_student(self) -> bool:
+        return self._student is not None
+
+    def predict_fast(self, x, *, targets=TARGET_NAMES, warn: bool = True) -> dict[str, np.ndarray]:
+        """The cheapest central answer: the distilled student where the model has one
+        (1/K of the ensemble's FLOPs), else the ensemble mean; only the ``targets``
+        asked for are computed (the peak cycle definition needs half of the outputs).
+
+        Returns the dict of :meth:`predict` restricted to ``targets``.
+        """
+        a = self._inputs(x)
+        self._check_range(a, warn)
+        targets, cols = self._columns(targets)
+        fwd = self._student if self._student is not None else self._forward
+        return self._split(fwd.mean(a, outputs=cols), targets)
+
+    def predict_interval(self, x, *, targets=TARGET_NAMES, warn: bool = True) -> dict:
+        """Ensemble mean with both intervals, per target (arrays (n, n_sections), float64).
+
+        Returns
+        -------
+        dict
+            Per target name a dict: ``mean``, ``std`` (members' standard deviation),
+            ``members_low`` / ``members_high`` (members' min–max) and, where the model is
+            calibrated, ``low`` / ``high`` (the calibrated interval at ``level``;
+            otherwise None); plus ``level`` (None when uncalibrated).
+        """
+        a = self._inputs(x)
+        self._check_range(a, warn)
+        targets, cols = self._columns(targets)
+        y = self._forward.members(a, outputs=cols).astype(np.float64)  # (K, n, O')
+        mean, std = y.mean(axis=0), y.std(axis=0)
+        lo_c = hi_c = None
+        if self.calibration is not None:
+            lo_c, hi_c = self.calibration.interval(mean, std, cols)
+        ns = self.n_sections
+        out: dict = {"level": None if self.calibration is None else self.calibration.level}
+        for i, t in enumerate(targets):
+            sl = slice(i * ns, (i + 1) * ns)
+            out[t] = {"mean": mean[:, sl], "std": std[:, sl],
+                      "members_low": y[:, :, sl].min(axis=0),
+                      "members_high": y[:, :, sl].max(axis=0),
+                      "low": None if lo_c is None else lo_c[:, sl],
+                      "high": None if hi_c is None else hi_c[:, sl]}
+        return out
 
     def predict(self, x, *, warn: bool = True) -> dict[str, np.ndarray]:
         """Ensemble-mean stresses per section.
@@ -182,6 +270,8 @@ class SurrogateModel:
         return save_model(self, directory)
 
     def __repr__(self) -> str:
+        cal = "uncalibrated" if self.calibration is None else \
+            f"calibrated {100 * self.calibration.level:g} %"
         return (f"SurrogateModel(vehicle={self.vehicle!r}, members={self.n_members}, "
                 f"sections={self.n_sections}, net={self.net_config.width}x{self.net_config.depth} "
-                f"{self.net_config.activation})")
+                f"{self.net_config.activation}, student={self.has_student}, {cal})")

@@ -3,13 +3,17 @@
 A model directory holds
 
 * ``weights.safetensors`` — every member's layers as float32 tensors
-  ``member{k}.layer{i}.weight`` (fan_in, fan_out) and ``member{k}.layer{i}.bias``.
+  ``member{k}.layer{i}.weight`` (fan_in, fan_out) and ``member{k}.layer{i}.bias``, and
+  the distilled student's ``student.layer{i}.weight`` / ``.bias`` where there is one.
   safetensors is a JSON header plus raw little-endian buffers: loading it cannot run code
   (unlike a pickle, which ``torch.load`` without ``weights_only`` would execute);
 * ``model.json`` — format, vehicle, input names, units and training ranges, section
   positions, the network shape, scaler parameters as plain numbers, the target
   definitions with their life parameters, dataset checksums, metrics, package versions,
-  seeds, and the SHA-256 of the weights file.
+  seeds, the SHA-256 of the weights file, and (optional) ``calibration`` — the
+  split-conformal predictive interval (:mod:`surrogate.conformal`) — and ``student``.
+  A model without them loads and serves; its calibrated interval is reported as
+  unavailable and its fast path is the ensemble mean.
 
 :func:`load_model` verifies the format, the checksum, every tensor's name, shape and
 finiteness, and (optionally) that the model's sections, inputs and vehicle are those the
@@ -55,6 +59,10 @@ def save_model(model: SurrogateModel, directory: str | Path) -> Path:
         w, b = model.members[m][i]
         tensors[wn] = np.ascontiguousarray(w, dtype=np.float32)
         tensors[bn] = np.ascontiguousarray(b, dtype=np.float32)
+    if model.student is not None:
+        for i, (w, b) in enumerate(model.student):
+            tensors[f"student.layer{i}.weight"] = np.ascontiguousarray(w, dtype=np.float32)
+            tensors[f"student.layer{i}.bias"] = np.ascontiguousarray(b, dtype=np.float32)
     tmp = d / f".{WEIGHTS_FILE}.{os.getpid()}.tmp"
     try:
         save_file(tensors, str(tmp), metadata={"format": MODEL_FORMAT})
@@ -136,12 +144,35 @@ def load_model(directory: str | Path, *, sections_m=None, input_names=None,
         if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
             raise ParameterError(f"model {d}: tensor {wn} holds NaN or inf")
         members[m][i] = (w, b)
+    student = None
+    if "student" in meta:
+        try:
+            s_net = NetConfig(**meta["student"]["network"])
+        except (KeyError, TypeError, ValueError, ParameterError):
+            raise ParameterError(f"model {d}: {METADATA_FILE} lacks a valid student network") from None
+        student = []
+        for i, shape in enumerate(s_net.layer_shapes()):
+            wn, bn = f"student.layer{i}.weight", f"student.layer{i}.bias"
+            expected.update((wn, bn))
+            w, b = tensors.get(wn), tensors.get(bn)
+            if w is None or b is None:
+                raise ParameterError(f"model {d}: {WEIGHTS_FILE} lacks tensor {wn if w is None else bn}")
+            if w.shape != shape or b.shape != (shape[1],) or w.dtype != np.float32 \
+                    or b.dtype != np.float32:
+                raise ParameterError(f"model {d}: tensor {wn} has shape {w.shape}, expected {shape}")
+            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+                raise ParameterError(f"model {d}: tensor {wn} holds NaN or inf")
+            student.append((w, b))
     extra = set(tensors) - expected
     if extra:
         raise ParameterError(f"model {d}: {WEIGHTS_FILE} holds unexpected tensors "
                              f"({', '.join(sorted(extra)[:3])})")
     scaling = Scaling.from_dict(meta.get("scaling", {}), net.n_inputs, net.n_outputs)
-    model = SurrogateModel(members, net, scaling, meta)
+    try:
+        model = SurrogateModel(members, net, scaling, meta, student=student)
+    except ParameterError as exc:
+        raise ParameterError(f"model {d}: {exc}") from None
+    model.path = d
     if tuple(model.input_names) != tuple(INPUT_NAMES):
         raise ParameterError(f"model {d}: trained on inputs {', '.join(model.input_names)}, "
                              f"this version uses {', '.join(INPUT_NAMES)}")

@@ -1,18 +1,19 @@
 """The network: a multi-output MLP over all sections at once, and its fast ensemble forward.
 
-Training uses :class:`MLP` (a plain ``torch.nn`` stack, float32).  Inference uses
-:class:`EnsembleForward`, which holds the weights of all K members stacked, with the input
-and target scalers folded into the first and last layers, and evaluates the whole ensemble
-with a handful of batched matrix products per chunk of samples under
-``torch.inference_mode()``:
+Training uses :func:`build_mlp` (a plain ``torch.nn`` stack, float32).  Inference — the
+serving path — uses :class:`EnsembleForward`, numpy only (no torch import), which holds
+the weights of all K members stacked, with the input and target scalers folded into the
+first and last layers, and evaluates the whole ensemble with a handful of batched float32
+matrix products per chunk of samples:
 
 * layer 1 — ``x (c, 7) @ W₁ (K, 7, H) → (K, c, H)`` (one broadcast matmul);
-* hidden layers — ``torch.baddbmm`` over the K members;
+* hidden layers — batched ``np.matmul`` over the K members;
 * output — the ensemble mean needs only ``Σ_k h_k W_k / K``, one matmul of the
   concatenated hidden states against the stacked output weights.
 
 Folding the scalers is exact algebra: ``((x − μ)/σ) W + b = x (W/σ) + (b − (μ/σ) W)`` and
-``μ_y + σ_y (h W + b) = h (W σ_y) + (b σ_y + μ_y)``.
+``μ_y + σ_y (h W + b) = h (W σ_y) + (b σ_y + μ_y)``.  Only the output columns a caller
+asks for are computed (``outputs=``): the peak cycle definition needs half of them.
 """
 from __future__ import annotations
 
@@ -101,8 +102,44 @@ def mlp_layers(mlp) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+def _silu_(z: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+    """In-place SiLU ``z · σ(z) = z / (1 + e^(−z))`` (numpy's SIMD float32 exp)."""
+    np.negative(z, out=tmp)
+    np.exp(tmp, out=tmp)
+    tmp += 1.0
+    np.divide(z, tmp, out=z)
+    return z
+
+
+def _tanh_(z: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+    return np.tanh(z, out=z)
+
+
+_SQRT_HALF = 0.7071067811865476
+
+
+def _gelu_(z: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+    """Exact (erf) GELU, as ``torch.nn.GELU()``; erf from scipy.special (not torch)."""
+    from scipy.special import erf
+
+    np.multiply(z, _SQRT_HALF, out=tmp)
+    erf(tmp, out=tmp)
+    tmp += 1.0
+    tmp *= 0.5
+    z *= tmp
+    return z
+
+
+_ACT_INPLACE = {"silu": _silu_, "tanh": _tanh_, "gelu": _gelu_}
+
+
 class EnsembleForward:
-    """Float32 forward pass of K members with the scalers folded in.
+    """Forward pass of K members (float32, numpy only — no torch) with the scalers folded in.
+
+    This is the serving path: the saved weights evaluated by chunked float32 matrix
+    products (BLAS, both cores) and numpy's SIMD ``exp``; torch is the training framework
+    only.  ``tests/surrogate/test_serving.py`` checks it against torch's own forward pass
+    of the same weights.
 
     Parameters
     ----------
@@ -112,20 +149,23 @@ class EnsembleForward:
     activation : str
     scaling : :class:`surrogate.scaling.Scaling`
     chunk : int
-        Samples per batch of matrix products (keeps the hidden states in cache; 4096–8192
-        measured fastest on a 2-core machine, 16384 is 30 % slower).
+        Samples per batch of matrix products: the (K, chunk, H) hidden states stay in the
+        L2 cache (2048 measured fastest for a 48-wide net on this 2-core machine; 8192 is
+        ≈ 35 % slower, 32768 ≈ 3× slower).
     """
 
-    def __init__(self, members, activation: str, scaling, *, chunk: int = 8192):
-        import torch
-
+    def __init__(self, members, activation: str, scaling, *, chunk: int = 2048):
         if not members:
             raise ParameterError("model: an ensemble needs at least one member")
         n_layers = len(members[0])
         if n_layers < 2 or any(len(m) != n_layers for m in members):
             raise ParameterError("model: ensemble members have different depths")
+        if activation not in _ACT_INPLACE:
+            raise ParameterError(f"network.activation: unknown {activation!r}; "
+                                 f"allowed: {', '.join(ACTIVATIONS)}")
         self.k = len(members)
         self.activation = activation
+        self._act = _ACT_INPLACE[activation]
         self.chunk = int(chunk)
         xm = np.asarray(scaling.x_mean, np.float64)
         xs = np.asarray(scaling.x_scale, np.float64)
@@ -139,7 +179,7 @@ class EnsembleForward:
                 b = np.asarray(m[li][1], np.float64)
                 if w.shape != members[0][li][0].shape or b.shape != (w.shape[1],):
                     raise ParameterError("model: ensemble members have different layer shapes")
-                if li == 0:
+                if li == 0:  # exact algebra in float64, then rounded once to float32
                     b = b - (xm / xs) @ w
                     w = w / xs[:, None]
                 if li == n_layers - 1:
@@ -152,54 +192,70 @@ class EnsembleForward:
             raise ParameterError("model: scaler sizes do not match the network")
         self.n_inputs = xm.size
         self.n_outputs = ym.size
-        t = torch.from_numpy
+        f32 = lambda a: np.ascontiguousarray(a, np.float32)  # noqa: E731
         # first layer (K, 7, H), bias (K, 1, H); hidden (K, H, H), (K, 1, H)
-        self._w = [t(np.ascontiguousarray(w, np.float32)) for w, _ in layers[:-1]]
-        self._b = [t(np.ascontiguousarray(b[:, None, :], np.float32)) for _, b in layers[:-1]]
+        self._w = [f32(w) for w, _ in layers[:-1]]
+        self._b = [f32(b[:, None, :]) for _, b in layers[:-1]]
         w_out, b_out = layers[-1]
-        self._w_out = t(np.ascontiguousarray(w_out, np.float32))                  # (K, H, O)
-        self._b_out = t(np.ascontiguousarray(b_out[:, None, :], np.float32))     # (K, 1, O)
-        # ensemble mean: concatenated hidden states (c, K·H) @ stacked weights / K
-        self._w_mean = t(np.ascontiguousarray(w_out.reshape(-1, w_out.shape[2]) / self.k,
-                                              np.float32))
-        self._b_mean = t(np.ascontiguousarray(b_out.mean(axis=0), np.float32))
-        # in place where torch offers it (saves a (K, c, H) allocation per layer)
-        self._act = {"tanh": torch.Tensor.tanh_,
-                     "silu": lambda t: torch.nn.functional.silu(t, inplace=True),
-                     "gelu": torch.nn.functional.gelu}[activation]
+        self._w_out = w_out                                   # (K, H, O) float64 master
+        self._b_out = b_out                                   # (K, O)
+        self._sel_cache: dict = {}
 
-    def _hidden(self, xc):
-        import torch
+    def _out_weights(self, cols):
+        """Output-layer weights for the selected output columns (None: all), cached:
+        per member (K, H, O'), (K, 1, O') and, for the mean, the stacked (K·H, O') / K."""
+        key = None if cols is None else tuple(int(c) for c in cols)
+        hit = self._sel_cache.get(key)
+        if hit is None:
+            w = self._w_out if key is None else self._w_out[:, :, list(key)]
+            b = self._b_out if key is None else self._b_out[:, list(key)]
+            hit = (np.ascontiguousarray(w, np.float32),
+                   np.ascontiguousarray(b[:, None, :], np.float32),
+                   np.ascontiguousarray(w.reshape(-1, w.shape[2]) / self.k, np.float32),
+                   np.ascontiguousarray(b.mean(axis=0), np.float32))
+            self._sel_cache[key] = hit
+        return hit
 
-        h = self._act(torch.matmul(xc, self._w[0]).add_(self._b[0]))     # (K, c, H)
+    def _hidden(self, xc: np.ndarray) -> np.ndarray:
+        h = np.matmul(xc, self._w[0])                 # (c, 7) @ (K, 7, H) → (K, c, H)
+        h += self._b[0]
+        tmp = np.empty_like(h)
+        self._act(h, tmp)
         for w, b in zip(self._w[1:], self._b[1:]):
-            h = self._act(torch.baddbmm(b, h, w))
+            h = np.matmul(h, w)                       # batched over the K members
+            h += b
+            self._act(h, tmp)
         return h
 
-    def _run(self, x, members: bool):
-        import torch
-
+    def _run(self, x, members: bool, cols) -> np.ndarray:
         x = np.ascontiguousarray(x, dtype=np.float32)
+        if x.ndim != 2 or x.shape[1] != self.n_inputs:
+            raise ParameterError(f"model: expected inputs of shape (n, {self.n_inputs}), got {x.shape}")
+        w_k, b_k, w_mean, b_mean = self._out_weights(cols)
         n = x.shape[0]
-        shape = (self.k, n, self.n_outputs) if members else (n, self.n_outputs)
-        out = np.empty(shape, dtype=np.float32)
-        xt = torch.from_numpy(x)
-        ot = torch.from_numpy(out)
-        with torch.inference_mode():
-            for a in range(0, n, self.chunk):
-                e = min(n, a + self.chunk)
-                h = self._hidden(xt[a:e])
-                if members:
-                    ot[:, a:e] = torch.baddbmm(self._b_out, h, self._w_out)
-                else:
-                    hc = h.permute(1, 0, 2).reshape(e - a, -1)
-                    torch.addmm(self._b_mean, hc, self._w_mean, out=ot[a:e])
+        n_out = w_k.shape[2]
+        out = np.empty((self.k, n, n_out) if members else (n, n_out), dtype=np.float32)
+        for a in range(0, n, self.chunk):
+            e = min(n, a + self.chunk)
+            h = self._hidden(x[a:e])
+            if members:
+                np.matmul(h, w_k, out=out[:, a:e])
+                out[:, a:e] += b_k
+            elif self.k == 1:
+                np.matmul(h[0], w_mean, out=out[a:e])
+                out[a:e] += b_mean
+            else:
+                # Σ_k h_k W_k / K as one product of the concatenated hidden states
+                hc = np.ascontiguousarray(h.transpose(1, 0, 2)).reshape(e - a, -1)
+                np.matmul(hc, w_mean, out=out[a:e])
+                out[a:e] += b_mean
         return out
 
-    def mean(self, x) -> np.ndarray:
-        """Ensemble-mean outputs (n, n_outputs), float32, in target units (MPa)."""
-        return self._run(x, members=False)
+    def mean(self, x, *, outputs=None) -> np.ndarray:
+        """Ensemble-mean outputs (n, n_outputs) — or only the columns ``outputs`` —
+        float32, in target units (MPa)."""
+        return self._run(x, False, outputs)
 
-    def members(self, x) -> np.ndarray:
-        """Every member's outputs (K, n, n_outputs), float32, MPa."""
-        return self._run(x, members=True)
+    def members(self, x, *, outputs=None) -> np.ndarray:
+        """Every member's outputs (K, n, n_outputs) (or columns ``outputs``), float32, MPa."""
+        return self._run(x, True, outputs)

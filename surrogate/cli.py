@@ -54,6 +54,18 @@ def _add_train_args(p: argparse.ArgumentParser) -> None:
                    help="epoch limit per member (default: the training configuration's)")
     p.add_argument("--no-baselines", action="store_true", help="skip the scikit-learn baselines")
     p.add_argument("--no-learning-curve", action="store_true", help="skip the learning curve")
+    p.add_argument("--calibration-fraction", type=float, default=defaults["calibration_fraction"],
+                   metavar="FRAC",
+                   help="share of the training runs held out from every member to calibrate the "
+                        "predictive interval (split-conformal; 0 = none; default "
+                        f"{defaults['calibration_fraction']:g})")
+    p.add_argument("--interval-level", type=float, default=defaults["interval_level"],
+                   metavar="P", help="nominal coverage of the calibrated interval (default "
+                                     f"{defaults['interval_level']:g})")
+    p.add_argument("--distill-samples", type=int, default=defaults["distill_samples"],
+                   metavar="N", help="inputs the student network is distilled from the ensemble "
+                                     "on (the life engine's fast central value; 0 = no student; "
+                                     f"default {defaults['distill_samples']})")
     g = p.add_argument_group("life parameters of the equivalent-stress target "
                              "(must equal the life settings it is used with)")
     g.add_argument("--amplitude", choices=AMPLITUDES, default="peak",
@@ -68,9 +80,10 @@ def _add_train_args(p: argparse.ArgumentParser) -> None:
 
 
 def _defaults() -> dict:
-    from .pipeline import DEFAULT_ENSEMBLE, DEFAULT_TRIALS
-
-    return {"trials": DEFAULT_TRIALS, "ensemble": DEFAULT_ENSEMBLE}
+    # plain numbers, not imported from .pipeline: building the parser must stay cheap
+    # (frog --help); tests/surrogate/test_cli.py checks they equal the library's
+    return {"trials": 12, "ensemble": 5, "calibration_fraction": 0.15, "interval_level": 0.9,
+            "distill_samples": 16384}
 
 
 def _cmd_train(args) -> int:
@@ -80,6 +93,9 @@ def _cmd_train(args) -> int:
     check_number("--trials", args.trials, 0, 10_000, integer=True)
     check_number("--ensemble", args.ensemble, 1, 64, integer=True)
     check_number("--seed", args.seed, 0, 2 ** 63 - 1, integer=True)
+    check_number("--calibration-fraction", args.calibration_fraction, 0.0, 0.5)
+    check_number("--interval-level", args.interval_level, 0.5, 0.999)
+    check_number("--distill-samples", args.distill_samples, 0, 10_000_000, integer=True)
 
     import optuna
 
@@ -106,7 +122,10 @@ def _cmd_train(args) -> int:
                              seed=args.seed, storage=args.storage, targets=targets,
                              config=config,
                              baselines=not args.no_baselines,
-                             learning_curve=not args.no_learning_curve)
+                             learning_curve=not args.no_learning_curve,
+                             calibration_fraction=args.calibration_fraction,
+                             interval_level=args.interval_level,
+                             distill_samples=args.distill_samples or None)
     save_model(result.model, out)
     report = dict(result.report)
     report["model_dir"] = str(out)
@@ -124,6 +143,22 @@ def _cmd_train(args) -> int:
     print(f"  critical section x = {report['critical_section_m']:.2f} m: relative error p95 "
           f"{100 * report['critical_rel_error_p95']:.2f} %, max "
           f"{100 * report['critical_rel_error_max']:.2f} %")
+    iv = report.get("interval")
+    if iv:
+        print(f"  calibrated {100 * iv['level']:g} % interval ({iv['n_calibration']} calibration "
+              f"runs): coverage on the test runs {100 * iv['coverage']:.1f} % of all outputs, "
+              f"{100 * iv['coverage_critical']:.1f} % at the critical section (members' "
+              f"min–max: {100 * iv['members_min_max_coverage']:.1f} %, "
+              f"{100 * iv['members_min_max_coverage_critical']:.1f} %)")
+    else:
+        print("  calibrated interval: none (--calibration-fraction 0)")
+    st = report.get("student")
+    if st:
+        print(f"  student (distilled, 1/{report['ensemble']} of the FLOPs): R² mean "
+              f"{st['r2_mean']:.4f}, RMSE {st['rmse_mpa']:.2f} MPa, critical p95 "
+              f"{100 * st['critical_rel_error_p95']:.2f} %, max "
+              f"{100 * st['critical_rel_error_max']:.2f} %; vs the ensemble RMSE "
+              f"{st['rmse_vs_ensemble_mpa']:.3f} MPa")
     for name, b in report.get("baselines", {}).items():
         print(f"  baseline {name}: R² mean {b['r2_mean']:.4f}, RMSE {b['rmse_mpa']:.2f} MPa, "
               f"critical p95 {100 * b['critical_rel_error_p95']:.2f} %")

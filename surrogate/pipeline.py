@@ -5,9 +5,15 @@ Data splits (all seeded by ``seed``):
 
 * the **test** set is the separate ``--test`` dataset (held-out design); without one, a
   seeded 20 % of ``--data`` is held out instead (recorded as ``test_source``);
-* inside the training data a seeded validation split (``val_fraction``) drives tuning and
+* a seeded **calibration** split (``calibration_fraction``, default 15 %) of the training
+  data is held out from every member, from tuning and from early stopping; the
+  split-conformal predictive interval (:mod:`surrogate.conformal`) is fitted on it, and
+  its empirical coverage is then measured on the test set (never calibrated on it);
+* inside the rest a seeded validation split (``val_fraction``) drives tuning and
   early stopping; the scalers are fitted on the rest of it (the training split) only;
-* every ensemble member after the first draws its own validation split.
+* every ensemble member after the first draws its own validation split;
+* a student network is distilled from the ensemble (:mod:`surrogate.distill`) for the
+  life engine's central answer; its test error is reported next to the ensemble's.
 
 The baselines are fitted on all training runs and scored on the same test set.  The
 learning curve refits one member (tuned configuration) and the baselines on nested seeded
@@ -27,6 +33,8 @@ from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 from highfidelity.params import ParameterError, check_number
 
 from .baselines import BASELINES, fit_baseline
+from .conformal import DEFAULT_CALIBRATION_FRACTION, DEFAULT_LEVEL, coverage_report, fit_conformal
+from .distill import DEFAULT_DISTILL_SAMPLES, distill
 from .metrics import section_metrics
 from .model import SurrogateModel
 from .network import EnsembleForward, NetConfig
@@ -118,7 +126,10 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
                     ensemble: int = DEFAULT_ENSEMBLE, seed: int = 0,
                     storage: str | None = None, targets: TargetSettings | None = None,
                     config: TrainConfig | None = None, baselines: bool = True,
-                    learning_curve: bool = True) -> TrainingResult:
+                    learning_curve: bool = True,
+                    calibration_fraction: float = DEFAULT_CALIBRATION_FRACTION,
+                    interval_level: float = DEFAULT_LEVEL,
+                    distill_samples: int | None = DEFAULT_DISTILL_SAMPLES) -> TrainingResult:
     """Train, evaluate and describe a surrogate (see the module notes).
 
     Parameters
@@ -137,6 +148,13 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         Life parameters of the equivalent-stress target.
     config : TrainConfig, optional
         Base configuration (the tuner changes its architecture and optimiser fields).
+    calibration_fraction : float
+        Share of the training runs held out from every member to calibrate the
+        predictive interval (0: no calibration; the model then reports none).
+    interval_level : float
+        Nominal coverage of the calibrated interval (default 0.9).
+    distill_samples : int or None
+        Synthetic inputs the distilled student is fitted on (None: no student).
 
     Returns
     -------
@@ -146,10 +164,15 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
     ensemble = int(check_number("train-surrogate.ensemble", ensemble, 1, 64, integer=True))
     targets = targets or TargetSettings()
     base = config or TrainConfig()
+    cal_frac = float(check_number("--calibration-fraction", calibration_fraction, 0.0, 0.5))
+    level = float(check_number("--interval-level", interval_level, 0.5, 0.999))
     _check_pair(train, test)
     ss = np.random.SeedSequence(seed)
     s_test, s_split, s_tune, s_members, s_curve, s_gp = (
         int(c.generate_state(1)[0]) for c in ss.spawn(6))
+    # spawned after the original six, so those seeds (and models without calibration)
+    # are unchanged
+    s_cal, s_student = (int(c.generate_state(1)[0]) for c in ss.spawn(2))
 
     x_all = np.asarray(train.inputs, dtype=np.float64)
     y_all = build_targets(train, targets)
@@ -162,6 +185,14 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         x_tr, y_tr = x_all, y_all
         x_te, y_te = np.asarray(test.inputs, dtype=np.float64), build_targets(test, targets)
         test_source = str(test.path)
+    x_cal = y_cal = None
+    if cal_frac > 0:
+        fit_rows, cal_rows = split_indices(x_tr.shape[0], cal_frac, seed=s_cal)
+        x_cal, y_cal = x_tr[cal_rows], y_tr[cal_rows]
+        x_tr, y_tr = x_tr[fit_rows], y_tr[fit_rows]
+        if x_tr.shape[0] < MIN_TRAIN_CASES:
+            raise ParameterError(f"train-surrogate: {x_tr.shape[0]} runs left to fit after the "
+                                 f"calibration split; need at least {MIN_TRAIN_CASES}")
     n_tr = x_tr.shape[0]
 
     t0 = time.perf_counter()
@@ -194,6 +225,46 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
     rel = np.abs(y_pred[:, crit] - y_te[:, crit]) / np.maximum(np.abs(y_te[:, crit]), 1e-12)
     metrics["critical_rel_error_max_in_range"] = float(rel[inside].max()) if inside.any() else None
 
+    # calibrated predictive interval: fitted on the calibration runs, coverage measured
+    # on the test runs (held out from training and from calibration)
+    calibration = None
+    interval_report = None
+    if x_cal is not None:
+        c_mem = fwd.members(x_cal).astype(np.float64)
+        calibration = fit_conformal(y_cal, c_mem.mean(axis=0), c_mem.std(axis=0), level=level)
+        interval_report = coverage_report(calibration, y_te, y_mem.mean(axis=0),
+                                          y_mem.std(axis=0), y_mem.min(axis=0),
+                                          y_mem.max(axis=0), critical=crit)
+        ns = sections.size
+        peak_only = coverage_report(calibration, y_te[:, :ns], y_mem.mean(axis=0)[:, :ns],
+                                    y_mem.std(axis=0)[:, :ns], y_mem.min(axis=0)[:, :ns],
+                                    y_mem.max(axis=0)[:, :ns], cols=np.arange(ns))
+        interval_report["peak_stress"] = {k: peak_only[k] for k in
+                                          ("coverage", "members_min_max_coverage",
+                                           "mean_half_width_mpa")}
+        interval_report["n_calibration"] = int(x_cal.shape[0])
+        interval_report["calibrated_on"] = (f"{x_cal.shape[0]} training runs held out from every "
+                                            "member (calibration split)")
+        interval_report["measured_on"] = test_source
+        log.info("calibrated %g %% interval: coverage %.3f on the test runs (members' min-max %.3f)",
+                 100 * level, interval_report["coverage"],
+                 interval_report["members_min_max_coverage"])
+
+    # the distilled student (the life engine's central value) and what it costs in accuracy
+    student = None
+    student_report = None
+    if distill_samples is not None:
+        t1 = time.perf_counter()  # counted in train_s
+        sres = distill(fwd, scaling, x_tr, best, seed=s_student, n_samples=distill_samples)
+        student = sres.layers
+        p_st = EnsembleForward([student], best.activation, scaling).mean(x_te).astype(np.float64)
+        sm = _metrics(y_te, p_st, sections)
+        student_report = {**_short(sm), "critical_section_m": sm["critical_section_m"],
+                          "rmse_vs_ensemble_mpa": float(np.sqrt(np.mean((p_st - y_pred) ** 2))),
+                          "max_abs_vs_ensemble_mpa": float(np.max(np.abs(p_st - y_pred))),
+                          "distill_samples": int(distill_samples), "epochs": sres.epochs}
+        train_s += time.perf_counter() - t1
+
     report: dict = {
         "vehicle": train.vehicle,
         "n_train": int(n_tr),
@@ -211,6 +282,9 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         "train_config": best.to_dict(),
         "members": [{"seed": m.seed, "best_val_loss": m.best_val_loss, "best_epoch": m.best_epoch,
                      "epochs": m.epochs, "train_s": round(m.train_s, 3)} for m in members],
+        "n_calibration": 0 if x_cal is None else int(x_cal.shape[0]),
+        "interval": interval_report,
+        "student": student_report,
     }
 
     baseline_pred = {}
@@ -249,7 +323,12 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         "member_seeds": [m.seed for m in members],
         "versions": package_versions(),
     }
-    model = SurrogateModel(layers, net, scaling, meta)
+    if calibration is not None:
+        meta["calibration"] = {**calibration.to_dict(), "test_coverage": interval_report}
+    if student is not None:
+        meta["student"] = {"network": net.to_dict(), "distill_samples": int(distill_samples),
+                           "metrics": student_report}
+    model = SurrogateModel(layers, net, scaling, meta, student=student)
     return TrainingResult(model, report, y_te, y_pred, y_mem, baseline_pred)
 
 

@@ -77,7 +77,6 @@ from numba import get_num_threads, njit, prange
 from highfidelity.params import ParameterError, check_number
 
 from .distributions import InputDistribution
-from .rare_events import clopper_pearson
 from .sampling import SeedLike, UnitStream, _check_method
 from .sn import LifeSettings, TrafficMix
 
@@ -211,6 +210,54 @@ def _row_max_stress(s, c, logn, omit, out_q, out_arg, n_threads):
     n_chunks = max(1, n_threads)
     for t in prange(n_chunks):
         _rows_max(s, t * n // n_chunks, (t + 1) * n // n_chunks, c, logn, omit, out_q, out_arg)
+
+
+@njit(cache=True, fastmath=False)
+def _mix_rows(s, i0, i1, logn, c, omit, q, rq, rarg):
+    n_v = s.shape[0]
+    m = s.shape[2]
+    n_nan = 0
+    for i in range(i0, i1):
+        best = -np.inf
+        arg = -1
+        for j in range(m):
+            top = -np.inf
+            for v in range(n_v):  # the largest term first: Σ 10^t = 10^top Σ 10^(t − top)
+                x = s[v, i, j]
+                if x != x:
+                    n_nan += 1
+                elif x >= omit:
+                    top = max(top, logn[v] + c * x)
+            if top == -np.inf:
+                q[i, j] = -np.inf
+                continue
+            tot = 0.0
+            for v in range(n_v):
+                x = s[v, i, j]
+                if x >= omit:
+                    tot += math.exp(_LN10 * (logn[v] + c * x - top))
+            qv = top + math.log10(tot)
+            q[i, j] = qv
+            if qv > best:
+                best = qv
+                arg = j
+        rq[i] = best
+        rarg[i] = arg
+    return n_nan
+
+
+@njit(parallel=True, cache=True)
+def _mix_damage_index(s, logn, c, omit, q, rq, rarg, n_threads):
+    """Traffic mix: ``q = lg Σ_v 10^(logn_v + c s_v)`` over the vehicles' stresses
+    ``s`` (V, n, m) at or above ``omit`` (−inf where none is), into ``q`` (n, m); the
+    rail's ``rq`` (row maximum, −inf when none) and ``rarg`` (its section, −1).  Returns
+    the number of NaN stresses."""
+    n = s.shape[1]
+    k = max(1, n_threads)
+    bad = np.zeros(k, dtype=np.int64)
+    for t in prange(k):
+        bad[t] = _mix_rows(s, t * n // k, (t + 1) * n // k, logn, c, omit, q, rq, rarg)
+    return bad.sum()
 
 
 # --- result ----------------------------------------------------------------------------
@@ -574,18 +621,13 @@ def run_life_analysis(
                 raise ParameterError("life: predict returned NaN stress")
             _row_max_stress(ss[0], c, logn[v], omit, rq, rarg, nthr)
         else:
-            # mix: q = lg Σ_v 10^(q_v), q_v = lg(share_v n) + c S_v
-            q = np.full((nb, m), -np.inf)
-            for v, s in zip(names, ss):
-                if np.isnan(s).any():
-                    raise ParameterError(f"life: predict returned NaN stress ({v})")
-                qv = np.where(s >= omit, logn[v] + c * s.astype(np.float64), -np.inf)
-                q = np.logaddexp(q * _LN10, qv * _LN10) / _LN10
+            # mix: q = lg Σ_v 10^(q_v), q_v = lg(share_v n) + c S_v (one fused kernel)
+            q = np.empty((nb, m))
+            if _mix_damage_index(np.stack(ss), np.array([logn[v] for v in names]), c, omit,
+                                 q, rq, rarg, nthr):
+                raise ParameterError("life: predict returned NaN stress")
             _accumulate(q, 1.0, 0.0, -np.inf, HIST_Q_LO, inv_w, hist, ext, thr_arr, cnt,
                         np.zeros(m, dtype=np.int64), nthr)
-            with np.errstate(invalid="ignore"):
-                rarg[:] = np.where(np.isfinite(q).any(axis=1), np.argmax(q, axis=1), -1)
-            rq[:] = q.max(axis=1)
         _column_stats(rq, 1.0, 0.0, -np.inf, HIST_Q_LO, inv_w, hist[m], thr_arr, cnt[m], ext[m])
         crit_count += np.bincount(rarg + 1, minlength=m + 1)[np.r_[1:m + 1, 0]]
         have = sum(a.shape[0] for a in kept_q)
@@ -617,6 +659,8 @@ def run_life_analysis(
     if target_passages is not None:
         cnt = exceed[L:2 * L]
         pf_all = cnt / n_total
+        from .rare_events import clopper_pearson  # lazy: it imports scipy.stats (≈ 1 s)
+
         ci = np.array([[clopper_pearson(int(k), n_total, conf) for k in row] for row in cnt])
         p_fail, p_ci = pf_all[:, :m], ci[:, :m]
         r_p, r_ci = pf_all[:, m], ci[:, m]

@@ -2,15 +2,29 @@
 
 Wires the shipped surrogate models, the input distributions and the traffic into the
 streaming engine (:func:`reliability.engine.run_life_analysis`), and propagates the
-surrogate's own uncertainty — the spread of its ensemble members — to an interval on
-the life answers (each member is run through the same samples; the interval is the
-members' min/max).
+surrogate's own uncertainty to two intervals on the life answers:
+
+* the **calibrated predictive interval** (``predictive_interval_life_*``, at the model's
+  calibrated level, default 90 %): every sample's stress at the lower and at the upper
+  end of the surrogate's split-conformal interval (:mod:`surrogate.conformal`), each run
+  through the engine — the life quantiles with every sample's stress at its upper bound
+  give the interval's lower end and vice versa.  This treats the surrogate's errors of
+  all samples as fully correlated (one model, one bias), the conservative reading of a
+  per-prediction interval; a model without calibration reports it as unavailable;
+* the **members' min–max** (``surrogate_interval_life_*``): each ensemble member run
+  through the same samples, the min/max of their answers.
+
+The central answer uses :meth:`surrogate.model.SurrogateModel.predict_fast` (the
+distilled student where the model has one) for the outputs the cycle definition needs;
+both intervals are computed on the first ``interval_samples`` samples (same seed), where
+the members are evaluated once and shared by all the interval runs.
 
 Default traffic (:data:`DEFAULT_TRAFFIC`, an *estimate* for a 200 km/h mixed line:
 80 passenger trains of 8 cars and 30 freight trains of 50 wagons a day, ≈ 64 MGT/year).
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from pathlib import Path
 from typing import Sequence
@@ -27,10 +41,12 @@ from .engine import run_life_analysis
 from .sn import LifeSettings, TrafficMix
 
 __all__ = ["DEFAULT_TRAFFIC", "default_model_dir", "life_query", "load_models",
-           "INTERVAL_SAMPLES"]
+           "INTERVAL_SAMPLES", "DEFAULT_SAMPLES"]
 
 DEFAULT_TRAFFIC = "passenger=640,freight=1500"
-#: Samples per ensemble member for the surrogate-uncertainty interval.
+#: Samples per vehicle of ``frog life`` by default.
+DEFAULT_SAMPLES = 200_000
+#: Samples of the surrogate-uncertainty intervals (per member for the min–max).
 INTERVAL_SAMPLES = 20_000
 
 
@@ -78,7 +94,7 @@ def life_query(
     vehicle: str = "mix",
     *,
     model_dir: str | Path | None = None,
-    samples: int = 200_000,
+    samples: int = DEFAULT_SAMPLES,
     levels: Sequence[float] | None = None,
     traffic: str | TrafficMix | None = None,
     target_years: float | None = None,
@@ -93,8 +109,10 @@ def life_query(
     The JSON holds the engine's summary (per survival level: critical section, life
     quantiles p0.1/p1/p5/p50 in passages and years, P(life < target) with its interval)
     plus, per level, ``life_years`` (quantiles at the critical section for the traffic),
-    ``surrogate_interval`` (members' min/max of those quantiles), the samples beyond the
-    surrogate's training range, and what produced the answer (models, settings, seed).
+    ``predictive_interval_life_passages`` / ``_years`` (the calibrated interval of those
+    quantiles, None where a model is uncalibrated), ``surrogate_interval_life_*``
+    (members' min/max of those quantiles), the samples beyond the surrogate's training
+    range, and what produced the answer (models, settings, seed).
     """
     t0 = time.perf_counter()
     st = settings or LifeSettings()
@@ -121,25 +139,40 @@ def life_query(
     dists = {v: InputDistribution.for_vehicle(v) for v in vehicles}
     out_of_range = {v: 0 for v in vehicles}
 
-    def predictor(v, member=None):
+    need = "equivalent_stress_mpa" if st.cycle_definition == "rainflow" else "peak_stress_mpa"
+
+    def as_stress(model, arr):
+        if st.cycle_definition != "rainflow":
+            return {need: arr}
+        # the network's equivalent stress is floored where no cycle reaches the
+        # omission level: that floor means "no damaging cycle"
+        floor = model.target_settings.equivalent_floor_mpa
+        return {need: np.where(arr <= floor, 0.0, arr)}
+
+    def predictor(v):
         model = models[v]
 
-        floor = model.target_settings.equivalent_floor_mpa
+        def predict(x):
+            out_of_range[v] += model.count_out_of_range(x)
+            return as_stress(model, model.predict_fast(x, targets=(need,), warn=False)[need])
+        return predict
+
+    # the interval runs see the same samples (same seed and batches): the members are
+    # evaluated once per batch and shared by every run
+    interval_cache: dict = {}
+
+    def interval_predictor(v, which):
+        model = models[v]
 
         def predict(x):
-            out_of_range[v] += model.count_out_of_range(x) if member is None else 0
-            if member is None:
-                out = model.predict(x, warn=False)
-            else:
-                m = model.predict_members(x, warn=False)
-                out = {k: a[member] for k, a in m.items()}
-            if st.cycle_definition != "rainflow":
-                return out
-            # the network's equivalent stress is floored where no cycle reaches the
-            # omission level: that floor means "no damaging cycle"
-            eq = out["equivalent_stress_mpa"]
-            return {"peak_stress_mpa": out["peak_stress_mpa"],
-                    "equivalent_stress_mpa": np.where(eq <= floor, 0.0, eq)}
+            key = (v, x.shape, hashlib.sha1(np.ascontiguousarray(x).view(np.uint8)).hexdigest())
+            iv = interval_cache.get(key)
+            if iv is None:
+                iv = interval_cache[key] = model.predict_interval(x, targets=(need,),
+                                                                  warn=False)[need]
+            if isinstance(which, int):
+                return as_stress(model, iv["members"][which])
+            return as_stress(model, iv[which])
         return predict
 
     kwargs = dict(levels=levels, method=method, seed=seed, traffic=tm,
@@ -148,26 +181,60 @@ def life_query(
                              keep_samples=keep_samples, **kwargs)
     result = main.to_dict()
 
-    # surrogate uncertainty: the same question answered by each ensemble member
+    n_iv = min(n, int(interval_samples))
     k_members = min(m.n_members for m in models.values())
-    member_q = []
-    if k_members > 1 and interval_samples > 0:
-        for k in range(k_members):
-            r = run_life_analysis({v: predictor(v, k) for v in vehicles}, dists, st,
-                                  samples=min(n, int(interval_samples)), **kwargs)
-            member_q.append(r)
+    calibrated = all(m.calibration is not None for m in models.values())
+    cal_levels = {m.calibration.level for m in models.values() if m.calibration is not None}
+    member_q, bound_q = [], {}
+    if n_iv > 0:
+        # the surrogate's uncertainty: the same question answered by each ensemble member…
+        if k_members > 1:
+            for k in range(k_members):
+                member_q.append(run_life_analysis(
+                    {v: interval_predictor(v, k) for v in vehicles}, dists, st,
+                    samples=n_iv, **kwargs))
+        # … and with every sample's stress at either end of the calibrated interval
+        if calibrated and len(cal_levels) == 1:
+            for which in ("low", "high"):
+                bound_q[which] = run_life_analysis(
+                    {v: interval_predictor(v, which) for v in vehicles}, dists, st,
+                    samples=n_iv, **kwargs)
+    interval_cache.clear()
     for li, lv in enumerate(main.levels):
         d = result["levels"][f"{lv:g}"]
         cs = int(main.critical_section[li])
         d["life_years"] = {key: val for key, val in d.get("life_years_quantiles", {}).items()}
+        names = [f"p{100 * p:g}" for p in main.quantile_probs]
+        if bound_q:
+            # high stress → short life: the upper stress bound gives the lower life bound
+            lo_q = bound_q["high"].life_quantiles[li, cs]
+            hi_q = bound_q["low"].life_quantiles[li, cs]
+            d["predictive_interval_life_passages"] = {
+                k: [float(a), float(b)] for k, a, b in zip(names, lo_q, hi_q)}
+            d["predictive_interval_life_years"] = {
+                k: [float(tm.life_years(a)), float(tm.life_years(b))]
+                for k, (a, b) in d["predictive_interval_life_passages"].items()}
+        else:
+            d["predictive_interval_life_passages"] = None
+            d["predictive_interval_life_years"] = None
         if member_q:
             q = np.array([r.life_quantiles[li, cs] for r in member_q])
             d["surrogate_interval_life_passages"] = {
-                f"p{100 * p:g}": [float(q[:, j].min()), float(q[:, j].max())]
-                for j, p in enumerate(main.quantile_probs)}
+                k: [float(q[:, j].min()), float(q[:, j].max())] for j, k in enumerate(names)}
             d["surrogate_interval_life_years"] = {
                 k: [float(tm.life_years(a)), float(tm.life_years(b))]
                 for k, (a, b) in d["surrogate_interval_life_passages"].items()}
+    if bound_q:
+        piv = {"available": True, "level": cal_levels.pop(),
+               "method": "every sample's stress at the lower / upper end of the surrogate's "
+                         "split-conformal interval (errors of all samples taken as fully "
+                         "correlated), life quantiles at the critical section",
+               "samples": n_iv}
+    else:
+        why = ("a model has no calibration (train it with this version's train-surrogate)"
+               if not calibrated else "the models are calibrated at different levels"
+               if len(cal_levels) > 1 else "interval_samples = 0")
+        piv = {"available": False, "level": None, "note": f"unavailable: {why}"}
     result.update(
         vehicle=vehicle,
         out_of_training_range_samples=out_of_range,
@@ -176,8 +243,12 @@ def life_query(
                     m.metadata.get("dataset", {}).get("sha256") if isinstance(m.metadata.get("dataset"), dict)
                     else m.metadata.get("dataset_checksum"),
                     "members": m.n_members} for v, m in models.items()},
+        predictive_interval=piv,
         ensemble_members_interval=len(member_q),
-        interval_samples=min(n, int(interval_samples)) if member_q else 0,
+        surrogate_interval="min-max over the ensemble members' answers",
+        central_value=("distilled student network" if all(m.has_student for m in models.values())
+                       else "ensemble mean"),
+        interval_samples=n_iv if (member_q or bound_q) else 0,
         wall_s=round(time.perf_counter() - t0, 3),
     )
     return result, main

@@ -25,7 +25,6 @@ References
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import qmc
 
 from highfidelity.params import ParameterError, check_number, did_you_mean
 
@@ -63,6 +62,14 @@ def _check_method(method: str) -> str:
     return method
 
 
+def _qmc():
+    """scipy.stats.qmc, imported on first use: scipy.stats takes ≈ 1 s to import, more
+    than a whole Monte Carlo life query (which never needs it)."""
+    from scipy.stats import qmc
+
+    return qmc
+
+
 class UnitStream:
     """Samples of the unit hypercube [0, 1)^d, drawn batch by batch.
 
@@ -78,7 +85,7 @@ class UnitStream:
         self.d = int(check_number("sampling.d", d, 1, integer=True))
         self.method = _check_method(method)
         self._rng = as_generator(seed)
-        self._sobol = (qmc.Sobol(self.d, scramble=True, rng=self._rng)
+        self._sobol = (_qmc().Sobol(self.d, scramble=True, rng=self._rng)
                        if self.method == "sobol" else None)
         self._buffer = np.empty((0, self.d))
         self.n_drawn = 0
@@ -89,7 +96,7 @@ class UnitStream:
         if self.method == "mc":
             out = self._rng.random((n, self.d))
         elif self.method == "lhs":
-            out = (qmc.LatinHypercube(self.d, rng=self._rng).random(n) if n
+            out = (_qmc().LatinHypercube(self.d, rng=self._rng).random(n) if n
                    else np.empty((0, self.d)))
         else:
             out = self._take_sobol(n)

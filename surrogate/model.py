@@ -214,6 +214,7 @@ class SurrogateModel:
         -------
         dict
             Per target name a dict: ``mean``, ``std`` (members' standard deviation),
+            ``members`` (every member's, (K, n, n_sections)),
             ``members_low`` / ``members_high`` (members' min–max) and, where the model is
             calibrated, ``low`` / ``high`` (the calibrated interval at ``level``;
             otherwise None); plus ``level`` (None when uncalibrated).
@@ -230,7 +231,7 @@ class SurrogateModel:
         out: dict = {"level": None if self.calibration is None else self.calibration.level}
         for i, t in enumerate(targets):
             sl = slice(i * ns, (i + 1) * ns)
-            out[t] = {"mean": mean[:, sl], "std": std[:, sl],
+            out[t] = {"mean": mean[:, sl], "std": std[:, sl], "members": y[:, :, sl],
                       "members_low": y[:, :, sl].min(axis=0),
                       "members_high": y[:, :, sl].max(axis=0),
                       "low": None if lo_c is None else lo_c[:, sl],

@@ -17,6 +17,8 @@ asks for are computed (``outputs=``): the peak cycle definition needs half of th
 """
 from __future__ import annotations
 
+import contextlib
+import os
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -132,6 +134,51 @@ def _gelu_(z: np.ndarray, tmp: np.ndarray) -> np.ndarray:
 
 _ACT_INPLACE = {"silu": _silu_, "tanh": _tanh_, "gelu": _gelu_}
 
+_POOL = None
+_BLAS = None
+
+
+def serving_threads() -> int:
+    """Threads of the serving forward pass: the cores this process may run on (≤ 8)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(8, n))
+
+
+def _pool():
+    global _POOL
+    if _POOL is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL = ThreadPoolExecutor(max_workers=serving_threads(),
+                                   thread_name_prefix="surrogate-forward")
+    return _POOL
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """BLAS on one thread while the forward pass runs its own threads.
+
+    The products here are small (a 2048 × 48 block times 48 × 48): OpenBLAS's own threads
+    spin-wait for each other on them, which measured 25× *slower* than one thread on this
+    2-core machine under load.  So every thread of the pool runs single-threaded BLAS
+    on its own chunks (threadpoolctl; without it BLAS keeps its setting)."""
+    global _BLAS
+    if _BLAS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS = ThreadpoolController()
+        except Exception:  # noqa: BLE001 - any failure: keep BLAS as it is
+            _BLAS = False
+    if _BLAS is False:
+        yield
+        return
+    with _BLAS.limit(limits=1, user_api="blas"):
+        yield
+
 
 class EnsembleForward:
     """Forward pass of K members (float32, numpy only — no torch) with the scalers folded in.
@@ -149,12 +196,13 @@ class EnsembleForward:
     activation : str
     scaling : :class:`surrogate.scaling.Scaling`
     chunk : int
-        Samples per batch of matrix products: the (K, chunk, H) hidden states stay in the
-        L2 cache (2048 measured fastest for a 48-wide net on this 2-core machine; 8192 is
-        ≈ 35 % slower, 32768 ≈ 3× slower).
+        Samples per batch of matrix products, so the (K, chunk, H) hidden states stay in
+        the L1/L2 cache; default 512 for one network, 256 for an ensemble (measured in CPU
+        time per sample on this machine: 1024 is 13–20 % slower, 4096 40 %).  The chunks
+        are shared out over :func:`serving_threads` threads.
     """
 
-    def __init__(self, members, activation: str, scaling, *, chunk: int = 2048):
+    def __init__(self, members, activation: str, scaling, *, chunk: int | None = None):
         if not members:
             raise ParameterError("model: an ensemble needs at least one member")
         n_layers = len(members[0])
@@ -166,7 +214,7 @@ class EnsembleForward:
         self.k = len(members)
         self.activation = activation
         self._act = _ACT_INPLACE[activation]
-        self.chunk = int(chunk)
+        self.chunk = int(chunk) if chunk is not None else (512 if self.k == 1 else 256)
         xm = np.asarray(scaling.x_mean, np.float64)
         xs = np.asarray(scaling.x_scale, np.float64)
         ym = np.asarray(scaling.y_mean, np.float64)
@@ -235,20 +283,32 @@ class EnsembleForward:
         n = x.shape[0]
         n_out = w_k.shape[2]
         out = np.empty((self.k, n, n_out) if members else (n, n_out), dtype=np.float32)
-        for a in range(0, n, self.chunk):
-            e = min(n, a + self.chunk)
-            h = self._hidden(x[a:e])
-            if members:
-                np.matmul(h, w_k, out=out[:, a:e])
-                out[:, a:e] += b_k
-            elif self.k == 1:
-                np.matmul(h[0], w_mean, out=out[a:e])
-                out[a:e] += b_mean
-            else:
-                # Σ_k h_k W_k / K as one product of the concatenated hidden states
-                hc = np.ascontiguousarray(h.transpose(1, 0, 2)).reshape(e - a, -1)
-                np.matmul(hc, w_mean, out=out[a:e])
-                out[a:e] += b_mean
+        starts = list(range(0, n, self.chunk))
+
+        def run(part):
+            for a in part:
+                e = min(n, a + self.chunk)
+                h = self._hidden(x[a:e])
+                if members:
+                    np.matmul(h, w_k, out=out[:, a:e])
+                    out[:, a:e] += b_k
+                elif self.k == 1:
+                    np.matmul(h[0], w_mean, out=out[a:e])
+                    out[a:e] += b_mean
+                else:
+                    # Σ_k h_k W_k / K as one product of the concatenated hidden states
+                    hc = np.ascontiguousarray(h.transpose(1, 0, 2)).reshape(e - a, -1)
+                    np.matmul(hc, w_mean, out=out[a:e])
+                    out[a:e] += b_mean
+
+        n_thr = min(len(starts), serving_threads())
+        with _single_threaded_blas():
+            if n_thr <= 1:
+                run(starts)
+            else:  # numpy releases the GIL in matmul and the ufuncs: the threads overlap
+                parts = [starts[t::n_thr] for t in range(n_thr)]
+                for f in [_pool().submit(run, p) for p in parts]:
+                    f.result()
         return out
 
     def mean(self, x, *, outputs=None) -> np.ndarray:

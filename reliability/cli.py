@@ -76,9 +76,16 @@ def _cmd_life(args) -> int:
         print(f"  survival {lv} %: critical section x = {d['critical_section_m']:.2f} m")
         print("     life [passages]  " + "  ".join(f"{k}: {_fmt_life(v)}" for k, v in q.items()))
         print("     life [years]     " + "  ".join(f"{k}: {_fmt_life(v)}" for k, v in y.items()))
+        piv = result.get("predictive_interval", {})
+        if d.get("predictive_interval_life_years"):
+            lo, hi = d["predictive_interval_life_years"]["p50"]
+            print(f"     calibrated {100 * piv['level']:g} % surrogate interval of the median: "
+                  f"{lo:.3g} .. {hi:.3g} years")
+        elif piv.get("note"):
+            print(f"     calibrated surrogate interval: {piv['note']}")
         if "surrogate_interval_life_years" in d:
             lo, hi = d["surrogate_interval_life_years"]["p50"]
-            print(f"     surrogate ensemble interval of the median: {lo:.3g} .. {hi:.3g} years")
+            print(f"     ensemble members' min–max of the median: {lo:.3g} .. {hi:.3g} years")
         if "p_fail_rail" in d:
             lo, hi = d["p_fail_rail_ci"]
             print(f"     P(life < {args.target_years:g} years) = {d['p_fail_rail']:.3g} "

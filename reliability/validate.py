@@ -39,6 +39,10 @@ the surrogate's (ensemble mean).
   level.  The three P–S–N curves share the slope b, so the error is the same at 99, 99.9
   and 99.99 % (it is still reported per level).  ``life_log10_error_max`` is the maximum
   of its absolute value.
+* **Interval coverage** — the fraction of cases whose solver peak at the solver's critical
+  section lies inside the surrogate's calibrated predictive interval (default 90 %,
+  :mod:`surrogate.conformal`; and over all sections); reported, not part of the verdict
+  (8 cases per vehicle resolve a coverage only to ±10 points).
 * **Coverage** — the fraction of cases whose solver peak at the solver's critical section
   lies inside the ensemble members' [min, max] there (and, reported alongside, over all
   sections).  With K exchangeable members even a perfect ensemble covers the truth with
@@ -305,6 +309,30 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
                              "solver_life_passages_min": float(10 ** lg_s.min()),
                              "surrogate_life_passages_min": float(10 ** lg_p.min())}
         life_err = d if life_err is None else life_err
+    # the calibrated predictive interval (split-conformal, fitted at training time on runs
+    # no member saw), where the model has one
+    cal = getattr(model, "calibration", None)
+    c_lo = c_hi = None
+    if cal is not None and hasattr(model, "predict_interval"):
+        piv = model.predict_interval(x, targets=("peak_stress_mpa",), warn=False)["peak_stress_mpa"]
+        c_lo, c_hi = piv["low"], piv["high"]
+        in_cal_crit = (s[idx, crit_s] >= c_lo[idx, crit_s]) & (s[idx, crit_s] <= c_hi[idx, crit_s])
+        in_cal_all = (s >= c_lo) & (s <= c_hi)
+    # the distilled student (the life engine's central value): its error on the same cases
+    student = None
+    if getattr(model, "has_student", False):
+        ps = np.asarray(model.predict_fast(x, targets=("peak_stress_mpa",), warn=False)
+                        ["peak_stress_mpa"], dtype=np.float64)
+        es = np.abs(ps - s) / ref[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lv0 = st.survival_levels_pct[0]
+            ds = (np.log10(life_passages(ps.max(axis=1), lv0, st))
+                  - np.log10(life_passages(s_max, lv0, st)))
+        student = {"stress_rel_error_p95": float(np.percentile(es, 95)),
+                   "stress_rel_error_max": float(es.max()),
+                   "life_log10_error_max": float(np.nanmax(np.abs(ds))),
+                   "note": "the distilled network frog life uses for its central value; "
+                           "informative, not part of the verdict"}
     n_oor = int(model.count_out_of_range(x)) if hasattr(model, "count_out_of_range") else None
     oor = (np.zeros(n, bool) if not hasattr(model, "training_range") else
            np.any((x < model.training_range[0]) | (x > model.training_range[1]), axis=1))
@@ -332,6 +360,9 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         "life_log10_error_max": float(np.abs(life_err).max()),
         "coverage": float(inside_crit.mean()),
         "coverage_all_sections": float(inside_all.mean()),
+        "interval_level": None if c_lo is None else float(cal.level),
+        "interval_coverage": None if c_lo is None else float(in_cal_crit.mean()),
+        "interval_coverage_all_sections": None if c_lo is None else float(in_cal_all.mean()),
         "critical_section_agreement": float(np.mean(crit_s == crit_p)),
         "members": int(mem.shape[0]),
         "out_of_training_range_cases": n_oor,
@@ -362,6 +393,9 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
             "life_log10_error": float(life_err[i]),
             "member_interval_mpa": [float(lo[i, crit_s[i]]), float(hi[i, crit_s[i]])],
             "inside_member_interval": bool(inside_crit[i]),
+            "interval_mpa": (None if c_lo is None else
+                             [float(c_lo[i, crit_s[i]]), float(c_hi[i, crit_s[i]])]),
+            "inside_interval": None if c_lo is None else bool(in_cal_crit[i]),
             "out_of_training_range": bool(oor[i]),
             "solver_peak_mpa": np.round(s[i], 4).tolist(),
             "surrogate_peak_mpa": np.round(p[i], 4).tolist(),
@@ -377,6 +411,7 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         "checks": verdict,
         "levels": levels,
         "equivalent_stress": eq,
+        "student": student,
         "sections_m": [round(float(v), 6) for v in sections],
         "stress_rel_error_max_per_section": np.round(per_section_max, 6).tolist(),
         "solver_failures": [{"case_id": int(f["case_id"]),
@@ -544,6 +579,11 @@ def summarize(results: Mapping[str, Mapping[str, Any]], *, tolerances: Tolerance
         raise ParameterError("validate: no vehicle was validated")
     n_tot = sum(r["spot_checks"] for r in results.values())
     coverage = sum(r["coverage"] * r["spot_checks"] for r in results.values()) / max(n_tot, 1)
+    cal = [r for r in results.values() if r.get("interval_coverage") is not None]
+    levels = {r.get("interval_level") for r in cal}
+    interval_coverage = (sum(r["interval_coverage"] * r["spot_checks"] for r in cal)
+                         / sum(r["spot_checks"] for r in cal)
+                         if cal and len(cal) == len(results) and len(levels) == 1 else None)
     return {
         "format": VALIDATION_FORMAT,
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -554,6 +594,8 @@ def summarize(results: Mapping[str, Mapping[str, Any]], *, tolerances: Tolerance
         "stress_rel_error_max": max(r["stress_rel_error_max"] for r in results.values()),
         "life_log10_error_max": max(r["life_log10_error_max"] for r in results.values()),
         "coverage": float(coverage),
+        "interval_level": levels.pop() if interval_coverage is not None else None,
+        "interval_coverage": interval_coverage,
         "passed": all(r["passed"] for r in results.values()),
         "tolerances": tol.to_dict(),
         "seed": seed,
@@ -568,6 +610,10 @@ def summarize(results: Mapping[str, Mapping[str, Any]], *, tolerances: Tolerance
                                 "peak cycle definition, decades (same at every survival level)",
             "coverage": "fraction of cases whose solver peak at its critical section lies inside "
                         "the ensemble members' [min, max]",
+            "interval_coverage": "fraction of cases whose solver peak at its critical section lies "
+                                 "inside the surrogate's calibrated predictive interval at "
+                                 "interval_level (split-conformal, fitted at training time on "
+                                 "runs held out from every member); null for uncalibrated models",
             "top_level": "errors: the worst vehicle's; coverage: over all cases; passed: every "
                          "vehicle passed",
         },
@@ -709,6 +755,18 @@ def _cmd_validate(args) -> int:
             t = f"{c['tolerance']:.3f} decades" if "log10" in name else _pct(c["tolerance"])
             print(f"  {name:22s} {val:>14s}  (tolerance {c['rule']} {t})  "
                   f"{'ok' if c['passed'] else 'FAIL'}")
+        if r.get("interval_coverage") is not None:
+            print(f"  calibrated {100 * r['interval_level']:g} % interval covers the solver in "
+                  f"{_pct(r['interval_coverage'])} of the cases at the critical section, "
+                  f"{_pct(r['interval_coverage_all_sections'])} over all sections (members' "
+                  f"min–max: {_pct(r['coverage'])})")
+        else:
+            print("  calibrated interval: unavailable (model trained without calibration)")
+        if r.get("student"):
+            print(f"  student network (frog life's central value): stress error p95 "
+                  f"{_pct(r['student']['stress_rel_error_p95'])}, max "
+                  f"{_pct(r['student']['stress_rel_error_max'])}, life "
+                  f"{r['student']['life_log10_error_max']:.3f} decades")
         for f in r["solver_failures"]:
             print(f"  case {f['case_id']} ({f['label']}): the solver gave no result: {f['reason']}")
     print(f"validation: {'PASSED' if res['passed'] else 'FAILED'}; {res['validation_file']}")

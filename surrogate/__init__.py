@@ -4,12 +4,28 @@ the 7 random inputs (DESIGN §2, §4).
 Pipeline, one module each: :mod:`~surrogate.targets` (what is learnt) →
 :mod:`~surrogate.scaling` → :mod:`~surrogate.network` → :mod:`~surrogate.train` /
 :mod:`~surrogate.tune` (optuna) → :mod:`~surrogate.pipeline` (the whole run, with
-:mod:`~surrogate.baselines` and :mod:`~surrogate.metrics`) → :mod:`~surrogate.model` /
-:mod:`~surrogate.model_io` (the saved model the reliability layer loads).
-"""
-from .model import OutOfRangeWarning, SurrogateModel
-from .model_io import load_model, save_model
-from .targets import TARGET_NAMES, TargetSettings
+:mod:`~surrogate.baselines`, :mod:`~surrogate.metrics`, :mod:`~surrogate.conformal` (the
+calibrated interval) and :mod:`~surrogate.distill` (the student network)) →
+:mod:`~surrogate.model` / :mod:`~surrogate.model_io` (the saved model the reliability
+layer loads and serves with numpy alone).
 
+The names below are imported on first use (PEP 562), so that ``import surrogate.cli``
+(``frog --help``) loads neither numpy nor numba.
+"""
 __all__ = ["load_model", "save_model", "SurrogateModel", "OutOfRangeWarning",
            "TargetSettings", "TARGET_NAMES"]
+
+_WHERE = {"load_model": "model_io", "save_model": "model_io", "SurrogateModel": "model",
+          "OutOfRangeWarning": "model", "TargetSettings": "targets", "TARGET_NAMES": "targets"}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

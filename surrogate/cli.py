@@ -179,7 +179,13 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
 
 
 def predict_summary(model, case) -> dict:
-    """The answer of ``frog predict`` for one :class:`highfidelity.case.Case`."""
+    """The answer of ``frog predict`` for one :class:`highfidelity.case.Case`.
+
+    ``*_low_mpa`` / ``*_high_mpa`` are the calibrated predictive interval at
+    ``interval_level`` (split-conformal, :mod:`surrogate.conformal`; None for a model
+    trained without calibration), ``*_members_min_mpa`` / ``*_members_max_mpa`` the
+    ensemble members' min–max, ``*_std_mpa`` the members' standard deviation.
+    """
     import numpy as np
 
     from .model import OutOfRangeWarning
@@ -188,31 +194,34 @@ def predict_summary(model, case) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", OutOfRangeWarning)
         n_out = model.count_out_of_range(x)
-        mean = model.predict(x, warn=False)
-        mem = model.predict_members(x, warn=False)
-    peak = mean["peak_stress_mpa"][0].astype(float)
-    pm = mem["peak_stress_mpa"][:, 0, :].astype(float)
-    eq = mean["equivalent_stress_mpa"][0].astype(float)
-    em = mem["equivalent_stress_mpa"][:, 0, :].astype(float)
+        iv = model.predict_interval(x, warn=False)
+    r = lambda a: None if a is None else np.round(np.asarray(a)[0], 3).tolist()  # noqa: E731
+    out = {"vehicle": case.vehicle, "inputs": case.inputs(),
+           "sections_m": np.round(model.sections_m, 4).tolist()}
+    for t in ("peak_stress_mpa", "equivalent_stress_mpa"):
+        d, base = iv[t], t[:-len("_mpa")]
+        out[t] = r(d["mean"])
+        out[f"{base}_low_mpa"] = r(d["low"])
+        out[f"{base}_high_mpa"] = r(d["high"])
+        out[f"{base}_members_min_mpa"] = r(d["members_low"])
+        out[f"{base}_members_max_mpa"] = r(d["members_high"])
+        out[f"{base}_std_mpa"] = r(d["std"])
+    peak = iv["peak_stress_mpa"]["mean"][0]
     crit = int(np.argmax(peak))
-    r = lambda a: np.round(a, 3).tolist()  # noqa: E731
-    return {
-        "vehicle": case.vehicle,
-        "inputs": case.inputs(),
-        "sections_m": np.round(model.sections_m, 4).tolist(),
-        "peak_stress_mpa": r(peak),
-        "peak_stress_low_mpa": r(pm.min(axis=0)),
-        "peak_stress_high_mpa": r(pm.max(axis=0)),
-        "peak_stress_std_mpa": r(pm.std(axis=0)),
-        "equivalent_stress_mpa": r(eq),
-        "equivalent_stress_low_mpa": r(em.min(axis=0)),
-        "equivalent_stress_high_mpa": r(em.max(axis=0)),
-        "interval": f"min–max over the {model.n_members} ensemble members",
+    level = iv["level"]
+    out.update({
+        "interval_level": level,
+        "interval": (f"calibrated {100 * level:g} % predictive interval (split-conformal on "
+                     f"{model.calibration.n_calibration} held-out training runs, scaled by the "
+                     "members' spread)" if level is not None else
+                     "unavailable: the model was trained without calibration"),
+        "members_interval": f"min–max over the {model.n_members} ensemble members",
         "critical_section_m": float(model.sections_m[crit]),
         "max_peak_stress_mpa": float(peak[crit]),
         "out_of_training_range": bool(n_out),
         "targets": model.target_settings.to_dict(),
-    }
+    })
+    return out
 
 
 def _cmd_predict(args) -> int:
@@ -240,11 +249,19 @@ def _cmd_predict(args) -> int:
     print(f"{case.vehicle} at {case.speed_kmh:g} km/h (surrogate, {model.n_members} members)")
     print(f"  max peak rail-bottom stress {out['max_peak_stress_mpa']:.1f} MPa at "
           f"x = {out['critical_section_m']:.2f} m of the point rail")
-    print("  x (m)   peak (MPa)  [ensemble min, max]   S_eq (MPa)")
-    for x, p, lo, hi, e in zip(out["sections_m"], out["peak_stress_mpa"],
-                               out["peak_stress_low_mpa"], out["peak_stress_high_mpa"],
-                               out["equivalent_stress_mpa"]):
-        print(f"  {x:5.2f}  {p:9.2f}  [{lo:8.2f}, {hi:8.2f}]   {e:9.2f}")
+    cal = out["interval_level"] is not None
+    print(f"  interval: {out['interval']}")
+    head = f"[{100 * out['interval_level']:g} % interval]" if cal else ""
+    print(f"  x (m)   peak (MPa)  {head:>20s}  [members min, max]   S_eq (MPa)")
+    n = len(out["sections_m"])
+    lows = out["peak_stress_low_mpa"] or [None] * n
+    highs = out["peak_stress_high_mpa"] or [None] * n
+    for x, p, lo, hi, mlo, mhi, e in zip(out["sections_m"], out["peak_stress_mpa"], lows, highs,
+                                         out["peak_stress_members_min_mpa"],
+                                         out["peak_stress_members_max_mpa"],
+                                         out["equivalent_stress_mpa"]):
+        civ = f"[{lo:8.2f}, {hi:8.2f}]" if lo is not None else ""
+        print(f"  {x:5.2f}  {p:9.2f}  {civ:>20s}  [{mlo:8.2f}, {mhi:8.2f}]   {e:9.2f}")
     return 0
 
 

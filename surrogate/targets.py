@@ -39,7 +39,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from highfidelity.params import ParameterError, check_number, did_you_mean
-from highfidelity.rainflow import damage_equivalent_stress
 
 __all__ = [
     "TARGET_NAMES",
@@ -131,6 +130,8 @@ def equivalent_stress_targets(cycles, settings: TargetSettings | None = None) ->
     -------
     ndarray, shape (n_cases, n_sections)
     """
+    from highfidelity.rainflow import damage_equivalent_stress  # numba: only when training
+
     st = settings or TargetSettings()
     n = len(cycles)
     ns = len(cycles[0]) if n else 0

@@ -51,10 +51,14 @@ def test_predict_json(trained_dir, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     n = len(out["sections_m"])
-    for k in ("peak_stress_mpa", "peak_stress_low_mpa", "peak_stress_high_mpa"):
+    for k in ("peak_stress_mpa", "peak_stress_low_mpa", "peak_stress_high_mpa",
+              "peak_stress_members_min_mpa", "peak_stress_members_max_mpa"):
         assert len(out[k]) == n
-    assert all(lo <= p <= hi for lo, p, hi in zip(out["peak_stress_low_mpa"], out["peak_stress_mpa"],
-                                                   out["peak_stress_high_mpa"]))
+    for a, b in (("low", "high"), ("members_min", "members_max")):
+        assert all(lo <= p <= hi for lo, p, hi in zip(out[f"peak_stress_{a}_mpa"],
+                                                       out["peak_stress_mpa"],
+                                                       out[f"peak_stress_{b}_mpa"]))
+    assert out["interval_level"] == 0.9
     assert out["critical_section_m"] in out["sections_m"]
     assert out["inputs"]["speed_kmh"] == 125.0 and set(out["inputs"]) == set(INPUT_NAMES)
 

@@ -125,7 +125,9 @@ def fit_conformal(y_true, mean, spread, *, level: float = DEFAULT_LEVEL) -> Conf
     n = y.shape[0]
     rank = math.ceil((n + 1) * level)
     if rank > n:
-        need = math.ceil(level / (1.0 - level))
+        need = n + 1
+        while math.ceil((need + 1) * level) > need:
+            need += 1
         raise ParameterError(f"calibration: {n} calibration runs cannot give a {100 * level:g} % "
                              f"interval; need at least {need} (raise --calibration-fraction)")
     floor = FLOOR_SPREAD_SHARE * s.mean(axis=0) + FLOOR_MPA

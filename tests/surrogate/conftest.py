@@ -14,7 +14,8 @@ def synthetic_data(tmp_path_factory):
     return load_dataset(tr), load_dataset(te)
 
 
-FAST = dict(trials=2, ensemble=2, seed=5, baselines=False, learning_curve=False)
+FAST = dict(trials=2, ensemble=2, seed=5, baselines=False, learning_curve=False,
+            distill_samples=1024)
 
 
 @pytest.fixture(scope="session")

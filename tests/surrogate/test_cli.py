@@ -93,3 +93,16 @@ def test_corrupted_dataset_is_one_line_error(synthetic_data, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "checksum" in err and err.count("\n") == 1
     assert not (tmp_path / "m").exists()
+
+
+def test_parser_defaults_equal_the_library_defaults():
+    """The CLI repeats the defaults as plain numbers (so building the parser imports
+    nothing heavy): they must be the library's."""
+    from surrogate.conformal import DEFAULT_CALIBRATION_FRACTION, DEFAULT_LEVEL
+    from surrogate.distill import DEFAULT_DISTILL_SAMPLES
+    from surrogate.pipeline import DEFAULT_ENSEMBLE, DEFAULT_TRIALS
+
+    assert cli._defaults() == {"trials": DEFAULT_TRIALS, "ensemble": DEFAULT_ENSEMBLE,
+                               "calibration_fraction": DEFAULT_CALIBRATION_FRACTION,
+                               "interval_level": DEFAULT_LEVEL,
+                               "distill_samples": DEFAULT_DISTILL_SAMPLES}

@@ -35,9 +35,14 @@ def test_round_trip_and_metadata(trained, saved, synthetic_data):
     assert meta["input_names"] == list(INPUT_NAMES) and len(meta["input_units"]) == 7
     assert len(meta["scaling"]["input"]["mean"]) == 7
     assert {"torch", "numpy", "scikit-learn", "optuna"} <= set(meta["versions"])
+    # the box of the runs the members were fitted on: the training data less the
+    # calibration split
     lo, hi = m.training_range
-    np.testing.assert_array_equal(lo, synthetic_data[0].inputs.min(axis=0))
-    np.testing.assert_array_equal(hi, synthetic_data[0].inputs.max(axis=0))
+    x = synthetic_data[0].inputs
+    n_cal = meta["calibration"]["n_calibration"]
+    assert np.all(lo >= x.min(axis=0)) and np.all(hi <= x.max(axis=0))
+    inside = np.all((x >= lo) & (x <= hi), axis=1)
+    assert inside.sum() >= len(x) - n_cal
 
 
 def test_mismatched_sections_inputs_vehicle_refused(saved, synthetic_data):
@@ -137,3 +142,68 @@ def test_out_of_range_warns_and_counts(trained, synthetic_data):
         m.predict(np.full((1, 7), np.nan))
     with pytest.raises(ParameterError, match="shape"):
         m.predict(np.ones((2, 6)))
+
+
+def test_calibration_and_student_round_trip(trained, saved, synthetic_data):
+    """The conformal quantiles and the student's weights survive save/load; the loaded
+    model's fast path and intervals equal the trained model's."""
+    m = load_model(saved)
+    assert m.calibration is not None and m.has_student
+    np.testing.assert_array_equal(m.calibration.q, trained.model.calibration.q)
+    assert m.calibration.level == 0.9
+    x = synthetic_data[1].inputs
+    a = trained.model.predict_fast(x, warn=False)
+    b = m.predict_fast(x, warn=False)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    iv = m.predict_interval(x, warn=False)["peak_stress_mpa"]
+    assert np.all(iv["low"] <= iv["mean"]) and np.all(iv["mean"] <= iv["high"])
+    assert np.all(iv["members_low"] <= iv["members_high"])
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    cov = meta["calibration"]["test_coverage"]
+    assert 0 <= cov["coverage"] <= 1 and cov["n_calibration"] == meta["calibration"]["n_calibration"]
+
+
+def test_model_without_calibration_or_student_loads_and_serves(trained, tmp_path, synthetic_data):
+    """A model of an earlier version (no calibration, no student) still serves: the fast
+    path is the ensemble mean and the calibrated interval is None."""
+    from surrogate.model import SurrogateModel
+
+    t = trained.model
+    meta = {k: v for k, v in t.metadata.items() if k not in ("calibration", "student")}
+    old = SurrogateModel(t.members, t.net_config, t.scaling, meta)
+    d = save_model(old, tmp_path / "old")
+    m = load_model(d)
+    assert m.calibration is None and not m.has_student
+    x = synthetic_data[1].inputs
+    np.testing.assert_array_equal(m.predict_fast(x, warn=False)["peak_stress_mpa"],
+                                  m.predict(x, warn=False)["peak_stress_mpa"])
+    iv = m.predict_interval(x, warn=False)
+    assert iv["level"] is None and iv["peak_stress_mpa"]["low"] is None
+
+
+def test_tampered_calibration_is_refused(saved):
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    meta["calibration"]["q"] = meta["calibration"]["q"][:-1]
+    (saved / METADATA_FILE).write_text(json.dumps(meta))
+    with pytest.raises(ParameterError, match="calibration metadata does not match"):
+        load_model(saved)
+    meta["calibration"]["q"] = "x"
+    (saved / METADATA_FILE).write_text(json.dumps(meta))
+    with pytest.raises(ParameterError, match="calibration metadata is malformed"):
+        load_model(saved)
+
+
+def test_missing_student_tensor_is_refused(saved):
+    from safetensors.numpy import load_file, save_file
+
+    from highfidelity.dataset import sha256_file
+
+    t = load_file(str(saved / WEIGHTS_FILE))
+    del t["student.layer0.weight"]
+    save_file(t, str(saved / WEIGHTS_FILE))
+    meta = json.loads((saved / METADATA_FILE).read_text())
+    meta["weights_sha256"] = sha256_file(saved / WEIGHTS_FILE)
+    (saved / METADATA_FILE).write_text(json.dumps(meta))
+    with pytest.raises(ParameterError, match="lacks tensor student.layer0.weight"):
+        load_model(saved)

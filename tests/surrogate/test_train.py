@@ -34,7 +34,12 @@ def test_report_fields(trained):
     for k in ("r2_mean", "r2_min", "rmse_mpa", "critical_section_m", "critical_rel_error_p95",
               "critical_rel_error_max", "train_s", "n_train"):
         assert isinstance(r[k], (int, float)), k
-    assert r["n_train"] == 80 and r["n_test"] == 30 and r["ensemble"] == 2
+    assert r["n_train"] + r["n_calibration"] == 80 and r["n_calibration"] == 12
+    assert r["n_test"] == 30 and r["ensemble"] == 2
+    iv = r["interval"]
+    assert iv["level"] == 0.9 and iv["n_runs"] == 30 and 0 <= iv["coverage"] <= 1
+    assert "held out from every member" in iv["calibrated_on"]
+    assert r["student"]["rmse_vs_ensemble_mpa"] >= 0 and r["student"]["distill_samples"] == 1024
     assert r["tuning"]["trials"] == 2
 
 
@@ -57,3 +62,16 @@ def test_mismatched_datasets_refused(tmp_path, synthetic_data):
     tiny = load_dataset(write_synthetic_dataset(tmp_path / "t", 4, seed=1))
     with pytest.raises(ParameterError, match="at least"):
         train_surrogate(tiny, None, **FAST)
+
+
+def test_no_calibration_split_gives_an_uncalibrated_model(synthetic_data):
+    """--calibration-fraction 0: every training run is fitted, no interval is claimed."""
+    train, test = synthetic_data
+    res = train_surrogate(train, test, config=TrainConfig(max_epochs=20, patience=10),
+                          **{**FAST, "trials": 0, "distill_samples": None},
+                          calibration_fraction=0.0)
+    assert res.report["n_train"] == 80 and res.report["interval"] is None
+    assert res.model.calibration is None and not res.model.has_student
+    assert "calibration" not in res.model.metadata
+    with pytest.raises(ParameterError, match="calibration-fraction"):
+        train_surrogate(train, test, calibration_fraction=0.7, **FAST)

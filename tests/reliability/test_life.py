@@ -1,0 +1,109 @@
+"""``frog life``'s surrogate intervals (issue 12).
+
+Oracle for the calibrated interval: the engine run directly (:func:`run_life_analysis`)
+with a hand-built predictor — every member's stress from ``predict_members``, their mean
+and standard deviation by numpy, shifted by the stored conformal quantile ``q (σ + δ)`` —
+must give the life quantiles :func:`life_query` reports as the interval's ends.
+"""
+import numpy as np
+import pytest
+
+from reliability.distributions import InputDistribution
+from reliability.engine import run_life_analysis
+from reliability.life import life_query
+from reliability.sn import LifeSettings, TrafficMix
+from surrogate.conformal import Conformal
+from surrogate.model_io import load_model, save_model
+
+from ..test_robustness_files import tiny_model
+
+N = 4000
+
+
+def _calibrated(tmp_path, q=1.7):
+    model = tiny_model("freight", members=3, seed=4)
+    n_out = model.net_config.n_outputs
+    cal = Conformal(0.9, np.full(n_out, q), np.full(n_out, 0.05), 50)
+    model.metadata["calibration"] = cal.to_dict()
+    root = tmp_path / "models"
+    save_model(model, root / "freight")
+    return root
+
+
+def test_predictive_interval_is_the_engine_at_the_conformal_bounds(tmp_path):
+    root = _calibrated(tmp_path)
+    res, main = life_query("freight", model_dir=root, samples=N, interval_samples=N,
+                           traffic="freight=1500", seed=11)
+    assert res["predictive_interval"]["available"] and res["predictive_interval"]["level"] == 0.9
+    model = load_model(root / "freight")
+    cal = model.calibration
+
+    def bound(sign):
+        def predict(x):
+            m = model.predict_members(x, warn=False)["peak_stress_mpa"].astype(np.float64)
+            hw = cal.q[:model.n_sections] * (m.std(axis=0) + cal.floor_mpa[:model.n_sections])
+            return m.mean(axis=0) + sign * hw
+        return predict
+
+    tm = TrafficMix.parse("freight=1500")
+    kw = dict(samples=N, seed=11, traffic=tm, sections_m=model.sections_m)
+    dist = InputDistribution.for_vehicle("freight")
+    hi_s = run_life_analysis(bound(+1), dist, LifeSettings(), **kw)
+    lo_s = run_life_analysis(bound(-1), dist, LifeSettings(), **kw)
+    for li, lv in enumerate(main.levels):
+        d = res["levels"][f"{lv:g}"]
+        cs = int(main.critical_section[li])
+        got = d["predictive_interval_life_passages"]
+        for j, key in enumerate(got):
+            np.testing.assert_allclose(got[key], [hi_s.life_quantiles[li, cs, j],
+                                                  lo_s.life_quantiles[li, cs, j]], rtol=1e-3)
+            # the central answer (same samples) lies inside, the members' min–max too
+            c = main.life_quantiles[li, cs, j]
+            assert got[key][0] <= c <= got[key][1]
+            mlo, mhi = d["surrogate_interval_life_passages"][key]
+            assert got[key][0] <= mlo * (1 + 1e-3) and mhi <= got[key][1] * (1 + 1e-3)
+        yrs = d["predictive_interval_life_years"]["p50"]
+        assert yrs[0] < yrs[1]
+
+
+def test_a_wider_calibration_gives_a_wider_life_interval(tmp_path):
+    widths = []
+    for q in (0.5, 3.0):
+        res, _ = life_query("freight", model_dir=_calibrated(tmp_path / f"q{q}", q=q),
+                            samples=N, interval_samples=N, traffic="freight=1500", seed=2)
+        lo, hi = res["levels"]["99"]["predictive_interval_life_passages"]["p50"]
+        widths.append(np.log10(hi / lo))
+    assert widths[1] > 3 * widths[0] > 0
+
+
+def test_uncalibrated_model_serves_with_the_interval_unavailable(tmp_path):
+    root = tmp_path / "models"
+    save_model(tiny_model("freight", members=2), root / "freight")
+    res, _ = life_query("freight", model_dir=root, samples=N, traffic="freight=1500", seed=1)
+    assert res["predictive_interval"]["available"] is False
+    assert "no calibration" in res["predictive_interval"]["note"]
+    d = res["levels"]["99"]
+    assert d["predictive_interval_life_years"] is None
+    assert d["surrogate_interval_life_years"]["p50"][0] <= d["surrogate_interval_life_years"]["p50"][1]
+    assert np.isfinite(d["life_years"]["p50"])
+
+
+@pytest.mark.parametrize("cycles", ["peak", "rainflow"])
+def test_central_value_uses_only_the_needed_outputs(tmp_path, cycles):
+    """predict_fast with one target gives the same life as the full ensemble mean."""
+    root = _calibrated(tmp_path)
+    st = LifeSettings().replace(cycle_definition=cycles)
+    res, main = life_query("freight", model_dir=root, samples=N, traffic="freight=1500",
+                           seed=5, settings=st, interval_samples=0)
+    model = load_model(root / "freight")
+    key = "peak_stress_mpa" if cycles == "peak" else "equivalent_stress_mpa"
+    floor = model.target_settings.equivalent_floor_mpa
+
+    def full(x):
+        s = model.predict(x, warn=False)[key]
+        return s if cycles == "peak" else np.where(s <= floor, 0.0, s)
+
+    ref = run_life_analysis(full, InputDistribution.for_vehicle("freight"), st, samples=N,
+                            seed=5, traffic=TrafficMix.parse("freight=1500"))
+    np.testing.assert_allclose(main.life_quantiles, ref.life_quantiles, rtol=1e-6)
+    assert res["predictive_interval"]["available"] is False  # interval_samples = 0

@@ -212,31 +212,44 @@ def _row_max_stress(s, c, logn, omit, out_q, out_arg, n_threads):
         _rows_max(s, t * n // n_chunks, (t + 1) * n // n_chunks, c, logn, omit, out_q, out_arg)
 
 
-@njit(cache=True, fastmath=False)
-def _mix_rows(s, i0, i1, logn, c, omit, q, rq, rarg):
-    n_v = s.shape[0]
-    m = s.shape[2]
+#: Above this stress (MPa) 10^(c s) could overflow float64: the mix kernel then takes the
+#: log-sum-exp path (never for physical stresses: c s = 0.0222 · 1e4 = 222 decades).
+_MIX_LINEAR_MAX_MPA = 1.0e4
+
+
+@njit(cache=True)
+def _mix_rows(s, i0, i1, a_lin, logn, c, omit, q, rq, rarg):
+    n_v = len(s)
+    m = q.shape[1]
     n_nan = 0
+    k = c * _LN10
     for i in range(i0, i1):
         best = -np.inf
         arg = -1
         for j in range(m):
+            tot = 0.0
             top = -np.inf
-            for v in range(n_v):  # the largest term first: Σ 10^t = 10^top Σ 10^(t − top)
-                x = s[v, i, j]
+            big = False
+            for v in range(n_v):
+                x = s[v][i, j]
                 if x != x:
                     n_nan += 1
                 elif x >= omit:
+                    big = big or x > _MIX_LINEAR_MAX_MPA
                     top = max(top, logn[v] + c * x)
+                    tot += a_lin[v] * math.exp(k * x)   # share_v n 10^(c s_v)
             if top == -np.inf:
                 q[i, j] = -np.inf
                 continue
-            tot = 0.0
-            for v in range(n_v):
-                x = s[v, i, j]
-                if x >= omit:
-                    tot += math.exp(_LN10 * (logn[v] + c * x - top))
-            qv = top + math.log10(tot)
+            if big:  # Σ 10^t = 10^top Σ 10^(t − top): no overflow
+                tot = 0.0
+                for v in range(n_v):
+                    x = s[v][i, j]
+                    if x >= omit:
+                        tot += math.exp(_LN10 * (logn[v] + c * x - top))
+                qv = top + math.log10(tot)
+            else:
+                qv = math.log10(tot)
             q[i, j] = qv
             if qv > best:
                 best = qv
@@ -249,14 +262,17 @@ def _mix_rows(s, i0, i1, logn, c, omit, q, rq, rarg):
 @njit(parallel=True, cache=True)
 def _mix_damage_index(s, logn, c, omit, q, rq, rarg, n_threads):
     """Traffic mix: ``q = lg Σ_v 10^(logn_v + c s_v)`` over the vehicles' stresses
-    ``s`` (V, n, m) at or above ``omit`` (−inf where none is), into ``q`` (n, m); the
-    rail's ``rq`` (row maximum, −inf when none) and ``rarg`` (its section, −1).  Returns
-    the number of NaN stresses."""
-    n = s.shape[1]
+    ``s`` (a tuple of V arrays (n, m)) at or above ``omit`` (−inf where none is), into
+    ``q`` (n, m); the rail's ``rq`` (row maximum, −inf when none) and ``rarg`` (its
+    section, −1).  Returns the number of NaN stresses."""
+    n = q.shape[0]
     k = max(1, n_threads)
+    a_lin = np.empty(logn.size)
+    for v in range(logn.size):
+        a_lin[v] = 10.0 ** logn[v]
     bad = np.zeros(k, dtype=np.int64)
     for t in prange(k):
-        bad[t] = _mix_rows(s, t * n // k, (t + 1) * n // k, logn, c, omit, q, rq, rarg)
+        bad[t] = _mix_rows(s, t * n // k, (t + 1) * n // k, a_lin, logn, c, omit, q, rq, rarg)
     return bad.sum()
 
 
@@ -623,7 +639,9 @@ def run_life_analysis(
         else:
             # mix: q = lg Σ_v 10^(q_v), q_v = lg(share_v n) + c S_v (one fused kernel)
             q = np.empty((nb, m))
-            if _mix_damage_index(np.stack(ss), np.array([logn[v] for v in names]), c, omit,
+            dt = np.result_type(*ss)  # one dtype: the kernel takes a homogeneous tuple
+            if _mix_damage_index(tuple(np.ascontiguousarray(a, dtype=dt) for a in ss),
+                                 np.array([logn[v] for v in names]), c, omit,
                                  q, rq, rarg, nthr):
                 raise ParameterError("life: predict returned NaN stress")
             _accumulate(q, 1.0, 0.0, -np.inf, HIST_Q_LO, inv_w, hist, ext, thr_arr, cnt,

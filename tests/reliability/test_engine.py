@@ -226,3 +226,33 @@ def test_bad_input():
         run_life_analysis(predict, P, ST, samples=10, seed=0, target_years=5)
     with pytest.raises(ParameterError, match="method"):
         run_life_analysis(predict, P, ST, samples=10, seed=0, method="halton")
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.0e3])  # 1e3: stresses > 1e4 MPa, overflow-safe path
+def test_mix_kernel_matches_naive_logaddexp(scale):
+    """The fused traffic-mix kernel against its naive numpy twin
+    ``q = lg Σ_v 10^(lg(share_v n) + c s_v)`` over s_v ≥ omit, with its row max/argmax."""
+    from reliability.engine import _mix_damage_index
+
+    rng = np.random.default_rng(3)
+    s = tuple(rng.uniform(0, 60, (500, 9)).astype(np.float32) * np.float32(scale)
+              for _ in range(3))
+    s[1][:40] = 0.0                               # rows with one vehicle below the omission
+    s[0][:20] = s[2][:20] = 0.0                   # rows where no vehicle damages
+    logn = np.log10(np.array([0.3, 0.5, 0.2]) * 4)
+    c, omit = 1.1 / 48.08, 10.0 * scale
+    q = np.empty((500, 9))
+    rq, rarg = np.empty(500), np.empty(500, dtype=np.int64)
+    assert _mix_damage_index(s, logn, c, omit, q, rq, rarg, 2) == 0
+    want = np.full((500, 9), -np.inf)
+    for v in range(3):
+        qv = np.where(s[v] >= omit, logn[v] + c * s[v].astype(np.float64), -np.inf)
+        want = np.logaddexp(want * np.log(10), qv * np.log(10)) / np.log(10)
+    np.testing.assert_allclose(q, want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rq, want.max(axis=1), rtol=1e-12, atol=1e-12)
+    with np.errstate(invalid="ignore"):
+        np.testing.assert_array_equal(rarg, np.where(np.isfinite(want).any(axis=1),
+                                                     want.argmax(axis=1), -1))
+    bad = (s[0].copy(), s[1], s[2])
+    bad[0][5, 5] = np.nan
+    assert _mix_damage_index(bad, logn, c, omit, q, rq, rarg, 2) == 1

@@ -130,6 +130,7 @@ def _life_block(result, lres) -> dict[str, Any]:
             "rail_life_years_quantiles": d.get("rail_life_years_quantiles", {}),
             "expected_life_years": d.get("expected_life_years"),
             "surrogate_interval_life_years": d.get("surrogate_interval_life_years"),
+            "predictive_interval_life_years": d.get("predictive_interval_life_years"),
             "life_passages_quantiles": d["life_passages_quantiles"],
             "along_rail_years": {_qkey(p): [_finite(v) for v in q_years[:, j]]
                                  for j, p in enumerate(lres.quantile_probs)},
@@ -458,8 +459,8 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     if val is not None:
         vblock: dict[str, Any] = {k: val.get(k) for k in (
             "source", "created_utc", "spot_checks", "spot_checks_per_vehicle", "stress_rel_error_p95",
-            "stress_rel_error_max", "life_log10_error_max", "coverage", "passed", "tolerances",
-            "seed", "scheme", "definitions")}
+            "stress_rel_error_max", "life_log10_error_max", "coverage", "interval_level",
+            "interval_coverage", "passed", "tolerances", "seed", "scheme", "definitions")}
         vblock["vehicles"] = {}
         for v, r in (val.get("vehicles") or {}).items():
             same = (r.get("model", {}).get("weights_sha256") is not None and
@@ -469,7 +470,8 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                 **{k: r.get(k) for k in ("spot_checks", "passed", "stress_rel_error_p95",
                                           "stress_rel_error_max", "stress_rel_error_p50",
                                           "critical_stress_rel_error_max", "life_log10_error_max",
-                                          "coverage", "coverage_all_sections", "checks",
+                                          "coverage", "coverage_all_sections",
+                                          "interval_level", "interval_coverage", "checks",
                                           "solver_failures", "runs_dir", "dataset_sha256")},
                 "same_model_as_report": bool(same),
                 "cases": [{k: c[k] for k in ("case_id", "label", "solver_max_peak_mpa",
@@ -685,12 +687,17 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
         w("<h3>Fatigue life</h3>")
         w("<table><tr><th>survival</th><th>critical section [m]</th><th>0.1 % quantile [years]</th>"
           "<th>1 %</th><th>5 %</th><th>median</th><th>long-run (1/mean damage)</th>"
-          "<th>surrogate interval of the median</th></tr>")
+          "<th>calibrated surrogate interval of the median</th>"
+          "<th>ensemble members' min–max of the median</th></tr>")
         for lv in levels:
             lb = (*base, "life", lv)
             iv = d["life"][lv].get("surrogate_interval_life_years")
             ivs = (f"{num(_ptr(*lb, 'surrogate_interval_life_years', 'p50', 0))} – "
                    f"{num(_ptr(*lb, 'surrogate_interval_life_years', 'p50', 1))}") if iv else "–"
+            pv = d["life"][lv].get("predictive_interval_life_years")
+            ivs = (f"{num(_ptr(*lb, 'predictive_interval_life_years', 'p50', 0))} – "
+                   f"{num(_ptr(*lb, 'predictive_interval_life_years', 'p50', 1))}"
+                   if pv else "unavailable (uncalibrated model)") + "</td><td>" + ivs
             w(f"<tr><td>{_e(lv)} %</td><td>{num(_ptr(*lb, 'critical_section_m'), '.2f')}</td>"
               + "".join(f"<td>{num(_ptr(*lb, 'life_years_quantiles', q))}</td>"
                         for q in ("p0.1", "p1", "p5", "p50"))
@@ -734,7 +741,8 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
         w(f"<p>{_e(val['scheme'])}.  Source: <code>{_e(val['source'])}</code>, {_e(val['created_utc'])}.</p>")
         w("<table><tr><th class='l'>vehicle</th><th>spot checks</th><th>stress error p95 [%]</th>"
           "<th>stress error max [%]</th><th>critical-section stress error max [%]</th>"
-          "<th>life error max [decades]</th><th>coverage [%]</th><th class='l'>verdict</th></tr>")
+          "<th>life error max [decades]</th><th>calibrated interval coverage [%]</th>"
+          "<th>members' min–max coverage [%]</th><th class='l'>verdict</th></tr>")
         for v, vv in val["vehicles"].items():
             b = ("validation", "vehicles", v)
             cls = "pass" if vv["passed"] else "fail"
@@ -743,13 +751,16 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
               f"<td>{num(_ptr(*b, 'stress_rel_error_max'), '.2f', 100)}</td>"
               f"<td>{num(_ptr(*b, 'critical_stress_rel_error_max'), '.2f', 100)}</td>"
               f"<td>{num(_ptr(*b, 'life_log10_error_max'), '.3f')}</td>"
-              f"<td>{num(_ptr(*b, 'coverage'), '.0f', 100)}</td>"
+              + (f"<td>{num(_ptr(*b, 'interval_coverage'), '.0f', 100)} "
+                 f"(level {num(_ptr(*b, 'interval_level'), '.0f', 100)})</td>"
+                 if vv.get("interval_coverage") is not None else "<td>–</td>")
+              + f"<td>{num(_ptr(*b, 'coverage'), '.0f', 100)}</td>"
               f"<td class='l {cls}'>{'passed' if vv['passed'] else 'FAILED'}</td></tr>")
         t = ("validation", "tolerances")
         w(f"<tr><td class='l'><i>tolerance</i></td><td></td>"
           f"<td>≤ {num(_ptr(*t, 'stress_rel_error_p95'), '.2f', 100)}</td>"
           f"<td>≤ {num(_ptr(*t, 'stress_rel_error_max'), '.2f', 100)}</td><td></td>"
-          f"<td>≤ {num(_ptr(*t, 'life_log10_error_max'), '.3f')}</td>"
+          f"<td>≤ {num(_ptr(*t, 'life_log10_error_max'), '.3f')}</td><td></td>"
           f"<td>≥ {num(_ptr(*t, 'coverage_min'), '.0f', 100)}</td><td></td></tr></table>")
         defs = val.get("definitions") or {}
         w("<ul>" + "".join(f"<li><b>{_e(k)}</b>: {_e(t_)}</li>" for k, t_ in defs.items()) + "</ul>")

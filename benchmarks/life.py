@@ -8,7 +8,8 @@
   peak resident memory — with the fast central value frog life uses
   (:meth:`SurrogateModel.predict_fast`: the distilled student where the model has one,
   only the outputs the cycle definition needs), with the full ensemble mean (fewer
-  samples), and with a trivial predictor (the engine alone).
+  samples), and with a trivial predictor (the engine alone); ``cpu_s`` is the process's
+  CPU time over the run (on a loaded machine the wall time is no measure of the work).
 
 Run: ``python benchmarks/life.py [--samples N] [--model DIR] [--repeats R]``; ``--model``
 is a directory with ``passenger/`` and ``freight/`` (default: the shipped models).
@@ -41,12 +42,14 @@ else:
     predict = lambda x: (x[:, :1].astype(np.float32) * 0.6) * w
 dist = InputDistribution.for_vehicle("freight")
 run_life_analysis(predict, dist, samples=20_000, seed=1, sections_m=model.sections_m)  # warm
+ru0 = resource.getrusage(resource.RUSAGE_SELF)
 t = time.perf_counter()
 r = run_life_analysis(predict, dist, samples=n, seed=0, sections_m=model.sections_m)
 wall = time.perf_counter() - t
-rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-print(json.dumps({"wall_s": wall, "peak_rss_mb": rss, "sections": ns, "levels": len(r.levels),
-                  "student": model.has_student}))
+ru = resource.getrusage(resource.RUSAGE_SELF)
+cpu = (ru.ru_utime - ru0.ru_utime) + (ru.ru_stime - ru0.ru_stime)
+print(json.dumps({"wall_s": wall, "cpu_s": round(cpu, 3), "peak_rss_mb": ru.ru_maxrss / 1024,
+                  "sections": ns, "levels": len(r.levels), "student": model.has_student}))
 """
 
 

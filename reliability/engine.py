@@ -473,13 +473,15 @@ def _levels(settings: LifeSettings, levels) -> tuple[tuple[float, ...], np.ndarr
     return tuple(settings.survival_levels_pct[i] for i in idx), shift
 
 
-def _hist_quantile(counts: np.ndarray, qmin: float, qmax: float, prob: float) -> float:
-    """prob-quantile of q from its histogram (linear inside the bin, clipped to extremes)."""
-    n = counts.sum()
+def _hist_quantile(counts: np.ndarray, qmin: float, qmax: float, prob: float,
+                   cum: np.ndarray | None = None) -> float:
+    """prob-quantile of q from its histogram (linear inside the bin, clipped to extremes);
+    ``cum`` = ``np.cumsum(counts)`` when the caller has it (one per row, not per quantile)."""
+    cum = np.cumsum(counts) if cum is None else cum
+    n = cum[-1]
     if n == 0:
         return float("nan")
     target = prob * n
-    cum = np.cumsum(counts)
     k = int(np.searchsorted(cum, target, side="left"))
     k = min(k, counts.size - 1)
     if k == 0:  # underflow bin: omitted (−inf) or q < HIST_Q_LO, i.e. life > 1e10·10^(a/b)
@@ -662,8 +664,9 @@ def run_life_analysis(
     # per-level quantities from q (lg life = shift − q)
     qq = np.empty((m + 1, Q))
     for j in range(m + 1):
+        cum = np.cumsum(hist[j])
         for k, p in enumerate(probs):
-            qq[j, k] = _hist_quantile(hist[j], qmin[j], qmax[j], 1.0 - p)
+            qq[j, k] = _hist_quantile(hist[j], qmin[j], qmax[j], 1.0 - p, cum)
     with np.errstate(over="ignore"):
         lq = np.power(10.0, shift[:, None, None] - qq[None, :, :])  # (L, m+1, Q)
         min_life = np.power(10.0, shift[:, None] - qmax[None, :])

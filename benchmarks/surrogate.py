@@ -1,5 +1,6 @@
 """Benchmark of the surrogate: training time of the default configuration and inference
-throughput for 1e6 samples (all sections, both targets, ensemble mean).  Prints JSON.
+throughput for 1e6 samples (all sections, both targets, ensemble mean; and the fast
+path frog life uses: the student, peak outputs only — wall and CPU time).  Prints JSON.
 
     python benchmarks/surrogate.py [--data DIR] [--test DIR] [--samples N]
 
@@ -91,6 +92,16 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     model.predict_members(x[:200_000], warn=False)
     t_members = time.perf_counter() - t
+    # the life engine's central value: the student (if any), peak outputs only
+    fast, cpu_fast, cpu_mean = [], [], []
+    for _ in range(3):
+        t, c = time.perf_counter(), time.process_time()
+        model.predict_fast(x, targets=("peak_stress_mpa",), warn=False)
+        fast.append(time.perf_counter() - t)
+        cpu_fast.append(time.process_time() - c)
+        c = time.process_time()
+        model.predict(x, warn=False)
+        cpu_mean.append(time.process_time() - c)
     out = {
         "data": source,
         "n_train": res.report["n_train"],
@@ -105,6 +116,12 @@ def main(argv=None) -> int:
         "inference_s_best_of_3": round(min(times), 4),
         "inference_samples_per_s": round(args.samples / min(times)),
         "inference_members_samples_per_s": round(200_000 / t_members),
+        "inference_fast_samples_per_s": round(args.samples / min(fast)),
+        "inference_fast_samples_per_cpu_s": round(args.samples / min(cpu_fast)),
+        "inference_mean_samples_per_cpu_s": round(args.samples / min(cpu_mean)),
+        "student": model.has_student,
+        "serving": "numpy (no torch); torch imported here for training only",
+        "load_average": os.getloadavg(),
         "torch_threads": torch.get_num_threads(),
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),

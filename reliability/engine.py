@@ -77,7 +77,6 @@ from numba import get_num_threads, njit, prange
 from highfidelity.params import ParameterError, check_number
 
 from .distributions import InputDistribution
-from .rare_events import clopper_pearson
 from .sampling import SeedLike, UnitStream, _check_method
 from .sn import LifeSettings, TrafficMix
 
@@ -211,6 +210,70 @@ def _row_max_stress(s, c, logn, omit, out_q, out_arg, n_threads):
     n_chunks = max(1, n_threads)
     for t in prange(n_chunks):
         _rows_max(s, t * n // n_chunks, (t + 1) * n // n_chunks, c, logn, omit, out_q, out_arg)
+
+
+#: Above this stress (MPa) 10^(c s) could overflow float64: the mix kernel then takes the
+#: log-sum-exp path (never for physical stresses: c s = 0.0222 · 1e4 = 222 decades).
+_MIX_LINEAR_MAX_MPA = 1.0e4
+
+
+@njit(cache=True)
+def _mix_rows(s, i0, i1, a_lin, logn, c, omit, q, rq, rarg):
+    n_v = len(s)
+    m = q.shape[1]
+    n_nan = 0
+    k = c * _LN10
+    for i in range(i0, i1):
+        best = -np.inf
+        arg = -1
+        for j in range(m):
+            tot = 0.0
+            top = -np.inf
+            big = False
+            for v in range(n_v):
+                x = s[v][i, j]
+                if x != x:
+                    n_nan += 1
+                elif x >= omit:
+                    big = big or x > _MIX_LINEAR_MAX_MPA
+                    top = max(top, logn[v] + c * x)
+                    tot += a_lin[v] * math.exp(k * x)   # share_v n 10^(c s_v)
+            if top == -np.inf:
+                q[i, j] = -np.inf
+                continue
+            if big:  # Σ 10^t = 10^top Σ 10^(t − top): no overflow
+                tot = 0.0
+                for v in range(n_v):
+                    x = s[v][i, j]
+                    if x >= omit:
+                        tot += math.exp(_LN10 * (logn[v] + c * x - top))
+                qv = top + math.log10(tot)
+            else:
+                qv = math.log10(tot)
+            q[i, j] = qv
+            if qv > best:
+                best = qv
+                arg = j
+        rq[i] = best
+        rarg[i] = arg
+    return n_nan
+
+
+@njit(parallel=True, cache=True)
+def _mix_damage_index(s, logn, c, omit, q, rq, rarg, n_threads):
+    """Traffic mix: ``q = lg Σ_v 10^(logn_v + c s_v)`` over the vehicles' stresses
+    ``s`` (a tuple of V arrays (n, m)) at or above ``omit`` (−inf where none is), into
+    ``q`` (n, m); the rail's ``rq`` (row maximum, −inf when none) and ``rarg`` (its
+    section, −1).  Returns the number of NaN stresses."""
+    n = q.shape[0]
+    k = max(1, n_threads)
+    a_lin = np.empty(logn.size)
+    for v in range(logn.size):
+        a_lin[v] = 10.0 ** logn[v]
+    bad = np.zeros(k, dtype=np.int64)
+    for t in prange(k):
+        bad[t] = _mix_rows(s, t * n // k, (t + 1) * n // k, a_lin, logn, c, omit, q, rq, rarg)
+    return bad.sum()
 
 
 # --- result ----------------------------------------------------------------------------
@@ -410,13 +473,15 @@ def _levels(settings: LifeSettings, levels) -> tuple[tuple[float, ...], np.ndarr
     return tuple(settings.survival_levels_pct[i] for i in idx), shift
 
 
-def _hist_quantile(counts: np.ndarray, qmin: float, qmax: float, prob: float) -> float:
-    """prob-quantile of q from its histogram (linear inside the bin, clipped to extremes)."""
-    n = counts.sum()
+def _hist_quantile(counts: np.ndarray, qmin: float, qmax: float, prob: float,
+                   cum: np.ndarray | None = None) -> float:
+    """prob-quantile of q from its histogram (linear inside the bin, clipped to extremes);
+    ``cum`` = ``np.cumsum(counts)`` when the caller has it (one per row, not per quantile)."""
+    cum = np.cumsum(counts) if cum is None else cum
+    n = cum[-1]
     if n == 0:
         return float("nan")
     target = prob * n
-    cum = np.cumsum(counts)
     k = int(np.searchsorted(cum, target, side="left"))
     k = min(k, counts.size - 1)
     if k == 0:  # underflow bin: omitted (−inf) or q < HIST_Q_LO, i.e. life > 1e10·10^(a/b)
@@ -574,18 +639,15 @@ def run_life_analysis(
                 raise ParameterError("life: predict returned NaN stress")
             _row_max_stress(ss[0], c, logn[v], omit, rq, rarg, nthr)
         else:
-            # mix: q = lg Σ_v 10^(q_v), q_v = lg(share_v n) + c S_v
-            q = np.full((nb, m), -np.inf)
-            for v, s in zip(names, ss):
-                if np.isnan(s).any():
-                    raise ParameterError(f"life: predict returned NaN stress ({v})")
-                qv = np.where(s >= omit, logn[v] + c * s.astype(np.float64), -np.inf)
-                q = np.logaddexp(q * _LN10, qv * _LN10) / _LN10
+            # mix: q = lg Σ_v 10^(q_v), q_v = lg(share_v n) + c S_v (one fused kernel)
+            q = np.empty((nb, m))
+            dt = np.result_type(*ss)  # one dtype: the kernel takes a homogeneous tuple
+            if _mix_damage_index(tuple(np.ascontiguousarray(a, dtype=dt) for a in ss),
+                                 np.array([logn[v] for v in names]), c, omit,
+                                 q, rq, rarg, nthr):
+                raise ParameterError("life: predict returned NaN stress")
             _accumulate(q, 1.0, 0.0, -np.inf, HIST_Q_LO, inv_w, hist, ext, thr_arr, cnt,
                         np.zeros(m, dtype=np.int64), nthr)
-            with np.errstate(invalid="ignore"):
-                rarg[:] = np.where(np.isfinite(q).any(axis=1), np.argmax(q, axis=1), -1)
-            rq[:] = q.max(axis=1)
         _column_stats(rq, 1.0, 0.0, -np.inf, HIST_Q_LO, inv_w, hist[m], thr_arr, cnt[m], ext[m])
         crit_count += np.bincount(rarg + 1, minlength=m + 1)[np.r_[1:m + 1, 0]]
         have = sum(a.shape[0] for a in kept_q)
@@ -602,8 +664,9 @@ def run_life_analysis(
     # per-level quantities from q (lg life = shift − q)
     qq = np.empty((m + 1, Q))
     for j in range(m + 1):
+        cum = np.cumsum(hist[j])
         for k, p in enumerate(probs):
-            qq[j, k] = _hist_quantile(hist[j], qmin[j], qmax[j], 1.0 - p)
+            qq[j, k] = _hist_quantile(hist[j], qmin[j], qmax[j], 1.0 - p, cum)
     with np.errstate(over="ignore"):
         lq = np.power(10.0, shift[:, None, None] - qq[None, :, :])  # (L, m+1, Q)
         min_life = np.power(10.0, shift[:, None] - qmax[None, :])
@@ -617,6 +680,8 @@ def run_life_analysis(
     if target_passages is not None:
         cnt = exceed[L:2 * L]
         pf_all = cnt / n_total
+        from .rare_events import clopper_pearson  # lazy: it imports scipy.stats (≈ 1 s)
+
         ci = np.array([[clopper_pearson(int(k), n_total, conf) for k in row] for row in cnt])
         p_fail, p_ci = pf_all[:, :m], ci[:, :m]
         r_p, r_ci = pf_all[:, m], ci[:, m]

@@ -101,7 +101,7 @@ def _register_life(sub) -> None:
     p.add_argument("--vehicle", default="mix", help="passenger, freight or mix (default mix)")
     p.add_argument("--model", metavar="DIR", default=None,
                    help="surrogate models: a directory with passenger/ and freight/ "
-                        "(default: the shipped datasets/models)")
+                        "(default: the shipped models, package data surrogate/models)")
     p.add_argument("--samples", type=int, default=200_000,
                    help="samples per vehicle (default 2e5: answers in seconds; 1e7 for tails)")
     p.add_argument("--survival", type=_survival, nargs="+", default=None,

@@ -292,7 +292,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     ----------
     out : output directory (``report.html``, ``report.json``, ``figures/``)
     model_dir : surrogate models, a directory with ``passenger/`` and ``freight/``
-        (default: the shipped ``datasets/models``)
+        (default: the shipped models, package data ``surrogate/models``)
     validation : ``validation.json`` of ``frog validate`` (path or loaded dict); ``None``
         → ``out/validate/validation.json`` when it exists (else the page says so)
     samples : Monte Carlo samples of each life query
@@ -895,7 +895,7 @@ def add_report_command(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default=str(DEFAULT_OUT), help=f"default {DEFAULT_OUT}")
     p.add_argument("--model", metavar="DIR", default=None,
                    help="surrogate models: a directory with passenger/ and freight/ "
-                        "(default: the shipped datasets/models)")
+                        "(default: the shipped models, package data surrogate/models)")
     p.add_argument("--validation", metavar="FILE", default=None,
                    help=f"validation.json of frog validate (default {DEFAULT_VALIDATION} if present)")
     p.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,

@@ -592,7 +592,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
     ----------
     vehicle : "passenger", "freight" or "both"
     model_dir : a directory with ``passenger/`` and ``freight/`` models, or one model's
-        directory for a single vehicle (default: the shipped ``datasets/models``)
+        directory for a single vehicle (default: the shipped models, package data ``surrogate/models``)
     spot_checks : cases per vehicle (scheme: module docstring)
     seed : seed of the cases
     scheduler, workers : an existing Dask scheduler, or the local cluster's processes
@@ -728,7 +728,7 @@ def add_validate_command(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--vehicle", default="both", help="passenger, freight or both (default both)")
     p.add_argument("--model", metavar="DIR", default=None,
                    help="surrogate models: a directory with passenger/ and freight/ "
-                        "(default: the shipped datasets/models)")
+                        "(default: the shipped models, package data surrogate/models)")
     p.add_argument("--spot-checks", type=int, default=DEFAULT_SPOT_CHECKS, metavar="N",
                    help=f"spot checks per vehicle (default {DEFAULT_SPOT_CHECKS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the spot-check cases (default 0)")

@@ -16,15 +16,13 @@ from pathlib import Path
 
 from highfidelity.params import ParameterError
 
+from .shipped import default_model_dir, models_root
+
 __all__ = ["main", "register", "build_parser", "default_model_dir", "MODELS_ROOT"]
 
-#: Shipped default models, one directory per vehicle (resolved from the package location,
-#: so it works from any working directory).
-MODELS_ROOT = Path(__file__).resolve().parents[1] / "datasets" / "models"
-
-
-def default_model_dir(vehicle: str) -> Path:
-    return MODELS_ROOT / vehicle
+#: Shipped default models, one directory per vehicle: package data of ``surrogate``
+#: (:mod:`surrogate.shipped`), so they are found from any working directory.
+MODELS_ROOT = models_root()
 
 
 def _print_json(obj) -> None:
@@ -80,6 +78,11 @@ def _cmd_train(args) -> int:
     check_number("--trials", args.trials, 0, 10_000, integer=True)
     check_number("--ensemble", args.ensemble, 1, 64, integer=True)
     check_number("--seed", args.seed, 0, 2 ** 63 - 1, integer=True)
+    from .shipped import DATASETS_HINT
+
+    for flag, path in (("--data", args.data), ("--test", args.test)):
+        if path is not None and not Path(path).is_dir():
+            raise ParameterError(f"{flag} {path}: no such dataset directory ({DATASETS_HINT})")
 
     import optuna
 

@@ -2,7 +2,7 @@
 
 This is the interface the reliability layer calls; keep it stable::
 
-    model = load_model("datasets/models/freight")
+    model = load_model(default_model_dir("freight"))   # surrogate.shipped
     out = model.predict(x)            # x (n, 7) in INPUT_NAMES order and units
     out["peak_stress_mpa"]            # (n, n_sections) float32, ensemble mean
     out["equivalent_stress_mpa"]      # (n, n_sections) float32, ensemble mean

@@ -183,7 +183,7 @@ SHIPPED = default_model_dir("freight")
 
 
 @pytest.mark.skipif(not (SHIPPED / "model.json").is_file(),
-                    reason="the shipped freight surrogate (datasets/models/freight) is not built yet")
+                    reason="the shipped freight surrogate (surrogate/models/freight) is not built yet")
 def test_cli_shipped_surrogate_passes_and_a_shifted_copy_fails(runs, capsys, tmp_path):
     from surrogate.model import SurrogateModel
     from surrogate.model_io import load_model, save_model

@@ -1,0 +1,35 @@
+"""Where the shipped surrogate models live: package data of ``surrogate``.
+
+The trained models of the two vehicles are installed with the wheel as
+``surrogate/models/<vehicle>/`` (``model.json`` + ``weights.safetensors``, and the
+training parity plot the report reuses), so every command finds its defaults from any
+working directory and in a non-editable install.  They are located through
+:mod:`importlib.resources`, never through the source tree.  The datasets they were
+trained on stay in the source repository (``datasets/``); retrain into this location
+with ``bash datasets/make_models.sh``.
+"""
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+__all__ = ["models_root", "default_model_dir", "DATASETS_HINT"]
+
+#: What a command that needs a dataset tells a user of an installed wheel.
+DATASETS_HINT = ("the shipped solver datasets are not part of the installed package: they are "
+                 "in the source repository's datasets/ directory (or made with "
+                 "`bash datasets/make_datasets.sh`)")
+
+
+def models_root() -> Path:
+    """The directory holding one shipped model directory per vehicle."""
+    root = files("surrogate").joinpath("models")
+    if not isinstance(root, Path):  # e.g. a zipped install: the loader reads files by path
+        raise RuntimeError(f"surrogate: the shipped models are not on the file system ({root!r}); "
+                           "install frog-fatigue as a regular (unzipped) package")
+    return root
+
+
+def default_model_dir(vehicle: str) -> Path:
+    """The shipped model directory of ``vehicle`` (``passenger`` or ``freight``)."""
+    return models_root() / vehicle

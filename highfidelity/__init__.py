@@ -7,4 +7,7 @@ geometry (:mod:`.sections`, :mod:`.point_rail`) → FE track (:mod:`.beam`,
 recovery (:mod:`.stress`, :mod:`.rainflow`) → runner (:mod:`.simulate`) → `Passage`
 (:mod:`.passage`).  Importing the package does no work.
 """
+#: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
+#: projects named ``surrogate`` and ``reliability``).
+__distribution__ = "frog-fatigue"
 __version__ = "0.1.0"

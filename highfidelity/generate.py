@@ -613,7 +613,9 @@ def _cmd_generate(args) -> int:
     dist.setLevel(max(logging.WARNING, dist.getEffectiveLevel()))
     settings = load_settings(args.settings)
     turnout = load_turnout(args.turnout)
-    progress = (not args.json and not args.no_progress) and sys.stderr.isatty()
+    from .cli import show_progress
+
+    progress = show_progress(args) and not args.no_progress
     command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
         else shlex.join(sys.argv)
     summary = run_design(args.design, args.out, scheduler=args.scheduler, workers=args.workers,
@@ -656,7 +658,7 @@ def add_generate_command(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="run cases recorded as failed again")
     p.add_argument("--cycle-floor-mpa", type=float, default=0.0, metavar="MPA",
                    help="drop rainflow cycles with a smaller range, MPa (default 0: keep all)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (as --quiet)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_generate)
     return p

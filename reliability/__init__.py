@@ -1,0 +1,8 @@
+"""Probabilistic fatigue life of the point rail: input distributions → sampling →
+surrogate → S–N/Goodman/Miner (:mod:`.sn`) → streaming life engine (:mod:`.engine`) →
+queries (:mod:`.life`), sensitivity, rare events, validation against the solver and the
+report; the ``frog`` program (:mod:`.cli`).  Importing the package does no work.
+"""
+#: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
+#: projects named ``surrogate`` and ``reliability``).
+__distribution__ = "frog-fatigue"

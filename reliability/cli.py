@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="frog",
         description="Fatigue life of the movable point rail of a turnout frog.",
     )
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    hf_cli.add_common_options(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     hf_cli.register(sub)
@@ -43,7 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_validate_command(sub)
     add_report_command(sub)
+    for p in sub.choices.values():
+        hf_cli.add_common_options(p, on_subcommand=True)
     return parser
+
+
+#: ``frog life`` draws a progress bar from this many samples per vehicle on.
+LIFE_PROGRESS_SAMPLES = 1_000_000
 
 
 def _fmt_life(v) -> str:
@@ -56,13 +62,33 @@ def _cmd_life(args) -> int:
     from .life import life_query
     from .sn import LifeSettings
 
+    table_path = None
+    if args.csv is not None:
+        from highfidelity.tables import check_table_path
+
+        table_path = check_table_path("--csv", args.csv)
     settings = LifeSettings() if args.life_settings is None else LifeSettings.from_toml(args.life_settings)
     if args.cycles is not None:
         settings = settings.replace(cycle_definition=args.cycles)
-    result, _ = life_query(args.vehicle, model_dir=args.model, samples=args.samples,
-                           levels=args.survival, traffic=args.traffic,
-                           target_years=args.target_years, seed=args.seed, settings=settings,
-                           method=args.method)
+    # a bar only where the wait is long enough to need one (≥ 1e6 samples: seconds)
+    bar = hf_cli.progress_bar(args, total=args.samples, desc="life", unit="sample") \
+        if isinstance(args.samples, int) and args.samples >= LIFE_PROGRESS_SAMPLES else None
+    try:
+        result, lres = life_query(args.vehicle, model_dir=args.model, samples=args.samples,
+                                  levels=args.survival, traffic=args.traffic,
+                                  target_years=args.target_years, seed=args.seed,
+                                  settings=settings, method=args.method,
+                                  progress=None if bar is None else bar.update)
+    finally:
+        if bar is not None:
+            bar.close()
+    if table_path is not None:
+        from highfidelity.tables import write_table
+
+        from .tables import life_table
+
+        write_table(life_table(lres, vehicle=args.vehicle,
+                               members=lres.meta.get("member_results", ())), table_path)
     if args.json:
         print_json(result)
         return 0
@@ -72,7 +98,7 @@ def _cmd_life(args) -> int:
     print(f"  traffic: {traffic}; cycles: {settings.cycle_definition}")
     for lv, d in result["levels"].items():
         q = d["life_passages_quantiles"]
-        y = d.get("life_years", {})
+        y = d.get("life_years_quantiles", {})
         print(f"  survival {lv} %: critical section x = {d['critical_section_m']:.2f} m")
         print("     life [passages]  " + "  ".join(f"{k}: {_fmt_life(v)}" for k, v in q.items()))
         print("     life [years]     " + "  ".join(f"{k}: {_fmt_life(v)}" for k, v in y.items()))
@@ -86,6 +112,8 @@ def _cmd_life(args) -> int:
     n_out = sum(result["out_of_training_range_samples"].values())
     if n_out:
         print(f"  note: {n_out} samples lay outside the surrogate's training range")
+    if table_path is not None:
+        print(f"  table: {table_path}")
     return 0
 
 
@@ -116,11 +144,18 @@ def _register_life(sub) -> None:
                    help="life model settings (TOML, [life] table)")
     p.add_argument("--method", choices=("mc", "lhs", "sobol"), default="mc")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--csv", metavar="FILE", default=None,
+                   help="also write the life table (one row per survival level and section) "
+                        "as CSV, or Parquet when FILE ends in .parquet")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_life)
 
 
 def main(argv: list[str] | None = None) -> int:
+    problem = hf_cli.foreign_package()
+    if problem is not None:
+        print(f"frog: error: {problem}", file=sys.stderr)
+        return 2
     return hf_cli.run_program("frog", build_parser().parse_args(argv))
 
 

@@ -458,6 +458,7 @@ def run_life_analysis(
     confidence: float = 0.95,
     keep_samples: int = 0,
     sections_m: Sequence[float] | None = None,
+    progress: Callable[[int], object] | None = None,
 ) -> LifeResult:
     """Distribution of fatigue life over random operating conditions, streamed.
 
@@ -486,6 +487,8 @@ def run_life_analysis(
         (e.g. for sensitivity plots).
     sections_m : sequence of float, optional
         Positions of the sections along the point rail (recorded; used by ``to_dict``).
+    progress : callable, optional
+        Told the number of samples of each finished batch (a progress bar's ``update``).
 
     Returns
     -------
@@ -595,6 +598,8 @@ def run_life_analysis(
             kept_q.append(rq[:take].copy())
         done += nb
         log.debug("life: %d / %d samples", done, n_total)
+        if progress is not None:
+            progress(nb)
 
     L = len(lv)
     Q = len(probs)

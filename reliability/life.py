@@ -27,7 +27,10 @@ from .engine import run_life_analysis
 from .sn import LifeSettings, TrafficMix
 
 __all__ = ["DEFAULT_TRAFFIC", "default_model_dir", "life_query", "load_models",
-           "INTERVAL_SAMPLES"]
+           "INTERVAL_SAMPLES", "LIFE_FORMAT"]
+
+#: ``format`` of the JSON of ``frog life`` (layout in the README's "JSON layouts").
+LIFE_FORMAT = "frog-fatigue/life/1"
 
 DEFAULT_TRAFFIC = "passenger=640,freight=1500"
 #: Samples per ensemble member for the surrogate-uncertainty interval.
@@ -44,20 +47,31 @@ def _vehicles(vehicle: str) -> tuple[str, ...]:
     return (vehicle,)
 
 
+def model_dir_of(vehicle: str, model_dir: str | Path | None = None) -> Path:
+    """Where ``vehicle``'s surrogate is read from: the shipped one (package data) or
+    ``model_dir/vehicle`` (or ``model_dir`` itself, a single model's directory)."""
+    if model_dir is None:
+        return default_model_dir(vehicle)
+    root = Path(model_dir)
+    return root / vehicle if (root / vehicle).is_dir() else root
+
+
 def load_models(vehicles: Sequence[str], model_dir: str | Path | None = None) -> dict:
     """The surrogate of each vehicle; ``model_dir`` holds one sub-directory per vehicle
     (or, for a single vehicle, may be that model's own directory)."""
     from surrogate.model_io import load_model
 
-    out = {}
-    for v in vehicles:
-        if model_dir is None:
-            d = default_model_dir(v)
-        else:
-            root = Path(model_dir)
-            d = root / v if (root / v).is_dir() else root
-        out[v] = load_model(d, vehicle=v)
-    return out
+    return {v: load_model(model_dir_of(v, model_dir), vehicle=v) for v in vehicles}
+
+
+def _model_info(model, directory: Path) -> dict:
+    """What identifies a model in the JSON: where it was read, its training data, members."""
+    ds = model.metadata.get("datasets")
+    train = ds.get("train") if isinstance(ds, dict) else None
+    return {"path": str(directory),
+            "train_dataset_sha256": train.get("sha256") if isinstance(train, dict) else None,
+            "weights_sha256": model.metadata.get("weights_sha256"),
+            "members": int(model.n_members)}
 
 
 def _check_targets(model, settings: LifeSettings) -> None:
@@ -87,14 +101,18 @@ def life_query(
     method: str = "mc",
     interval_samples: int = INTERVAL_SAMPLES,
     keep_samples: int = 0,
+    progress=None,
 ) -> tuple[dict, object]:
     """Run a life query; returns ``(json_dict, LifeResult)``.
 
     The JSON holds the engine's summary (per survival level: critical section, life
     quantiles p0.1/p1/p5/p50 in passages and years, P(life < target) with its interval)
-    plus, per level, ``life_years`` (quantiles at the critical section for the traffic),
-    ``surrogate_interval`` (members' min/max of those quantiles), the samples beyond the
-    surrogate's training range, and what produced the answer (models, settings, seed).
+    plus, per level, ``surrogate_interval_life_passages``/``_years`` (the members'
+    min/max of the critical section's quantiles), the samples beyond the surrogate's
+    training range, and what produced the answer (models, settings, seed).  The
+    ensemble members' own results are in ``LifeResult.meta["member_results"]`` (for
+    :func:`reliability.tables.life_table`).  ``progress(n)`` is told the samples of every
+    finished batch of the main run.
     """
     t0 = time.perf_counter()
     st = settings or LifeSettings()
@@ -111,6 +129,7 @@ def life_query(
         target_years = float(check_number("--target-years", target_years, 0, 1e4, lo_open=True))
     if levels is not None:  # unknown levels are refused before any model is loaded
         levels = tuple(st.survival_levels_pct[st.level_index(v)] for v in levels)
+    dirs = {v: model_dir_of(v, model_dir) for v in vehicles}
     models = load_models(vehicles, model_dir)
     sections = models[vehicles[0]].sections_m
     for v, m in models.items():
@@ -145,7 +164,7 @@ def life_query(
     kwargs = dict(levels=levels, method=method, seed=seed, traffic=tm,
                   target_years=target_years, sections_m=sections)
     main = run_life_analysis({v: predictor(v) for v in vehicles}, dists, st, samples=n,
-                             keep_samples=keep_samples, **kwargs)
+                             keep_samples=keep_samples, progress=progress, **kwargs)
     result = main.to_dict()
 
     # surrogate uncertainty: the same question answered by each ensemble member
@@ -159,7 +178,6 @@ def life_query(
     for li, lv in enumerate(main.levels):
         d = result["levels"][f"{lv:g}"]
         cs = int(main.critical_section[li])
-        d["life_years"] = {key: val for key, val in d.get("life_years_quantiles", {}).items()}
         if member_q:
             q = np.array([r.life_quantiles[li, cs] for r in member_q])
             d["surrogate_interval_life_passages"] = {
@@ -168,14 +186,14 @@ def life_query(
             d["surrogate_interval_life_years"] = {
                 k: [float(tm.life_years(a)), float(tm.life_years(b))]
                 for k, (a, b) in d["surrogate_interval_life_passages"].items()}
+    main.meta["member_results"] = member_q
+    result = {"format": LIFE_FORMAT, **result}
     result.update(
         vehicle=vehicle,
         out_of_training_range_samples=out_of_range,
         seed=seed,
-        models={v: {"path": str(getattr(m, "path", "")), "dataset_sha256":
-                    m.metadata.get("dataset", {}).get("sha256") if isinstance(m.metadata.get("dataset"), dict)
-                    else m.metadata.get("dataset_checksum"),
-                    "members": m.n_members} for v, m in models.items()},
+        models={v: _model_info(m, d) for v, m, d in
+                ((v, models[v], dirs[v]) for v in vehicles)},
         ensemble_members_interval=len(member_q),
         interval_samples=min(n, int(interval_samples)) if member_q else 0,
         wall_s=round(time.perf_counter() - t0, 3),

@@ -690,9 +690,11 @@ def _cmd_validate(args) -> int:
     _quiet_dask()
     tol = Tolerances(stress_rel_error_p95=args.stress_p95, stress_rel_error_max=args.stress_max,
                      life_log10_error_max=args.life_max, coverage_min=args.coverage_min)
-    progress = not args.json and sys.stderr.isatty()
+    from highfidelity.cli import show_progress
+
+    progress = show_progress(args)
     _vehicles(args.vehicle)  # a wrong name fails here, before anything is printed
-    if not args.json:
+    if not args.json and not getattr(args, "quiet", False):
         print(f"validate: {args.spot_checks} spot checks per vehicle ({args.vehicle}) on the full "
               "solver ...", file=sys.stderr, flush=True)
     res = validate(args.vehicle, model_dir=args.model, spot_checks=args.spot_checks, seed=args.seed,

@@ -7,6 +7,9 @@ Pipeline, one module each: :mod:`~surrogate.targets` (what is learnt) →
 :mod:`~surrogate.baselines` and :mod:`~surrogate.metrics`) → :mod:`~surrogate.model` /
 :mod:`~surrogate.model_io` (the saved model the reliability layer loads).
 """
+#: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
+#: projects named ``surrogate`` and ``reliability``).
+__distribution__ = "frog-fatigue"
 from .model import OutOfRangeWarning, SurrogateModel
 from .model_io import load_model, save_model
 from .targets import TARGET_NAMES, TargetSettings

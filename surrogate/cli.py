@@ -143,7 +143,33 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
     add_vehicle_args(p)  # the same --vehicle / --set as `frog simulate`
     p.add_argument("--model", metavar="DIR", default=None,
                    help=f"surrogate model directory (default {MODELS_ROOT}/VEHICLE)")
+    p.add_argument("--csv", metavar="FILE", default=None,
+                   help="also write the stress table (one row per section) as CSV, or Parquet "
+                        "when FILE ends in .parquet")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+#: ``format`` of the JSON of ``frog predict`` (layout in the README's "JSON layouts").
+PREDICT_FORMAT = "frog-fatigue/predict/1"
+
+#: Columns of the stress table of ``frog predict --csv``, in order: the JSON's per-section
+#: keys (``_low``/``_high``: the ensemble members' min–max).
+STRESS_COLUMNS = ("vehicle", "section_m", "peak_stress_mpa", "peak_stress_low_mpa",
+                  "peak_stress_high_mpa", "peak_stress_std_mpa", "equivalent_stress_mpa",
+                  "equivalent_stress_low_mpa", "equivalent_stress_high_mpa", "is_critical_section")
+
+
+def stress_table(summary: dict):
+    """The stress table of one :func:`predict_summary`: a pandas DataFrame with one row per
+    section, columns :data:`STRESS_COLUMNS`."""
+    import numpy as np
+    import pandas as pd
+
+    df = pd.DataFrame({c: summary[c if c != "section_m" else "sections_m"]
+                       for c in STRESS_COLUMNS[1:-1]})
+    df.insert(0, "vehicle", summary["vehicle"])
+    df["is_critical_section"] = np.isclose(df["section_m"].to_numpy(), summary["critical_section_m"])
+    return df[list(STRESS_COLUMNS)]
 
 
 def predict_summary(model, case) -> dict:
@@ -165,6 +191,7 @@ def predict_summary(model, case) -> dict:
     crit = int(np.argmax(peak))
     r = lambda a: np.round(a, 3).tolist()  # noqa: E731
     return {
+        "format": PREDICT_FORMAT,
         "vehicle": case.vehicle,
         "inputs": case.inputs(),
         "sections_m": np.round(model.sections_m, 4).tolist(),
@@ -191,6 +218,11 @@ def _cmd_predict(args) -> int:
 
     sets = parse_sets(args.set)
     case = Case.nominal(args.vehicle, **sets)  # validates names and ranges
+    table_path = None
+    if args.csv is not None:
+        from highfidelity.tables import check_table_path
+
+        table_path = check_table_path("--csv", args.csv)
     mdir = Path(args.model) if args.model else default_model_dir(args.vehicle)
     if not mdir.exists():
         raise ParameterError(f"--model {mdir}: no such model directory"
@@ -202,6 +234,10 @@ def _cmd_predict(args) -> int:
     if out["out_of_training_range"]:
         print(f"{args._prog}: warning: inputs outside the surrogate's training range; "
               "the network extrapolates", file=sys.stderr)
+    if table_path is not None:
+        from highfidelity.tables import write_table
+
+        write_table(stress_table(out), table_path)
     if args.json:
         _print_json(out)
         return 0
@@ -213,6 +249,8 @@ def _cmd_predict(args) -> int:
                                out["peak_stress_low_mpa"], out["peak_stress_high_mpa"],
                                out["equivalent_stress_mpa"]):
         print(f"  {x:5.2f}  {p:9.2f}  [{lo:8.2f}, {hi:8.2f}]   {e:9.2f}")
+    if table_path is not None:
+        print(f"  table: {table_path}")
     return 0
 
 
@@ -237,7 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="train-surrogate",
                 description="Train the neural surrogate of the frog solver on a dataset, "
                             "evaluate it on held-out runs and save it.")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    from highfidelity.cli import add_common_options
+
+    add_common_options(p)
     _add_train_args(p)
     p.set_defaults(handler=_cmd_train, _prog="train-surrogate")
     return p
@@ -245,7 +285,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``train-surrogate``."""
-    from highfidelity.cli import run_program
+    from highfidelity.cli import foreign_package, run_program
+
+    problem = foreign_package(("highfidelity", "surrogate"))
+    if problem is not None:
+        print(f"train-surrogate: error: {problem}", file=sys.stderr)
+        return 2
 
     return run_program("train-surrogate", build_parser().parse_args(argv))
 

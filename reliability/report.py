@@ -57,6 +57,9 @@ __all__ = ["REPORT_FORMAT", "build_report", "render_html", "resolve_pointer", "a
 REPORT_FORMAT = "frog-fatigue/report/1"
 DEFAULT_OUT = Path("out") / "report"
 DEFAULT_VALIDATION = Path("out") / "validate" / "validation.json"
+#: The life table (as ``frog life --csv``; rows of each vehicle alone and of the mix),
+#: written next to ``report.json``.
+LIFE_TABLE_FILE = "life.csv"
 #: Monte Carlo samples of each life query (``frog life``'s default)
 DEFAULT_SAMPLES = 1_000_000
 #: surrogate samples behind the box plots of the peak stress along the rail
@@ -340,6 +343,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     val = _load_validation(validation)
     child = np.random.SeedSequence(seed).spawn(2 * len(vehicles))
     figures: dict[str, str] = {}
+    life_results: dict[str, Any] = {}  # vehicle (or mix) → LifeResult, for the table
     report: dict[str, Any] = {
         "format": REPORT_FORMAT,
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -367,6 +371,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
         lj, lres = life_query(v, model_dir=dirs[v], samples=samples, traffic=traffic, seed=seed,
                               settings=st, interval_samples=isamp)
         life = _life_block(lj, lres)
+        life_results[v] = lres
         # sensitivity of lg life at the critical section of the 99 % level
         li = lres.level_index(SOBOL_LEVEL) if SOBOL_LEVEL in lres.levels else 0
         cs = int(lres.critical_section[li])
@@ -445,6 +450,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     mj, mres = life_query("mix", model_dir=model_dir, samples=samples, traffic=traffic, seed=seed,
                           settings=st, interval_samples=isamp)
     mix_life = _life_block(mj, mres)
+    life_results["mix"] = mres
     sec = models[vehicles[0]].sections_m
     report["mix"] = {"traffic": mj.get("traffic"), "life": mix_life, "samples": mj["samples"],
                      "wall_s": mj["wall_s"],
@@ -500,6 +506,16 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                             else "production defaults (highfidelity.simulate.SolverSettings())"),
     }
     report["figures"] = {k: str(Path(p).relative_to(out)) for k, p in figures.items()}
+    # the spreadsheet table of `frog life --csv`, for each vehicle alone and the mix
+    import pandas as pd
+
+    from highfidelity.tables import write_table
+
+    from .tables import life_table
+
+    table = pd.concat([life_table(r, vehicle=k, members=r.meta.get("member_results", ()))
+                       for k, r in life_results.items()], ignore_index=True)
+    report["tables"] = {"life": str(write_table(table, out / LIFE_TABLE_FILE).relative_to(out))}
     report["wall_s"] = round(time.perf_counter() - t0, 3)
     atomic_write_text(out / "report.json", json.dumps(report, indent=2, allow_nan=False))
     say("writing the page")
@@ -862,13 +878,25 @@ def _cmd_report(args) -> int:
 
     command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
         else "frog report"
-    def progress(text: str) -> None:
-        if not args.json:
-            print(f"report: {text} ...", file=sys.stderr, flush=True)
+    from highfidelity.cli import progress_bar
 
-    rep = build_report(args.out, model_dir=args.model, validation=args.validation,
-                       samples=args.samples, seed=args.seed, simulate_root=args.passages,
-                       command=command, progress=progress)
+    # one step per stage: each vehicle's passage and life query, the mix, the page
+    bar = progress_bar(args, total=2 * len(VEHICLE_NAMES) + 2, desc="report", unit="step")
+
+    stages: list[str] = []
+
+    def progress(text: str) -> None:
+        if stages:  # the previous stage is done
+            bar.update(1)
+        stages.append(text)
+        bar.set_description(f"report: {text}")
+
+    try:
+        rep = build_report(args.out, model_dir=args.model, validation=args.validation,
+                           samples=args.samples, seed=args.seed, simulate_root=args.passages,
+                           command=command, progress=progress)
+    finally:
+        bar.close()
     if args.json:
         print_json(rep)
         return 0
@@ -880,7 +908,8 @@ def _cmd_report(args) -> int:
               f"{'inf' if q is None else f'{q:.3g}'} years (this vehicle alone)")
     val = rep.get("validation")
     print(f"  validation: {'none found (run frog validate)' if not val else ('passed' if val['passed'] else 'FAILED')}")
-    print(f"  figures: {Path(args.out) / 'figures'}  data: {Path(args.out) / 'report.json'}")
+    print(f"  figures: {Path(args.out) / 'figures'}  data: {Path(args.out) / 'report.json'}, "
+          f"{Path(args.out) / rep['tables']['life']}")
     print(f"report: {Path(rep['html']).resolve()}")
     return 0
 

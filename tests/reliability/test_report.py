@@ -225,3 +225,33 @@ def test_life_numbers_are_those_of_frog_life(report):
         assert set(top) == {"speed_kmh", "car_body_mass_kg"}
         assert ind["car_body_mass_kg"]["total"] > 2 * ind["speed_kmh"]["total"]
         assert sum(ind[n]["total"] for n in INPUT_NAMES if n not in top) < 0.1
+
+
+def test_life_table_next_to_report_json_holds_its_numbers(report):
+    import pandas as pd
+
+    from reliability.tables import LIFE_COLUMNS
+
+    root, rep = report
+    out = root / "out"
+    doc = json.loads((out / "report.json").read_text())
+    assert doc["tables"] == {"life": "life.csv"}
+    table = pd.read_csv(out / "life.csv")
+    assert list(table.columns) == [c for c in LIFE_COLUMNS if not c.startswith(("target", "p_fail"))]
+    n_sec = len(doc["vehicles"]["freight"]["stress_distribution"]["sections_m"])
+    assert len(table) == 3 * 3 * n_sec  # passenger, freight, mix × 3 levels × sections
+    for who, blocks in [(v, doc["vehicles"][v]["life"]) for v in ("passenger", "freight")] + [
+            ("mix", doc["mix"]["life"])]:
+        for lv, blk in blocks.items():
+            rows = table[(table.vehicle == who) & (table.survival_pct == float(lv))]
+            crit = rows[rows.is_critical_section]
+            assert len(rows) == n_sec and len(crit) == 1
+            assert crit.section_m.item() == pytest.approx(blk["critical_section_m"])
+            for q, val in blk["life_years_quantiles"].items():
+                assert crit[f"life_years_{q}"].item() == pytest.approx(val, rel=1e-9)
+            lo, hi = blk["surrogate_interval_life_years"]["p50"]
+            assert crit["life_years_p50_low"].item() == pytest.approx(lo, rel=1e-9)
+            assert crit["life_years_p50_high"].item() == pytest.approx(hi, rel=1e-9)
+            along = blk["along_rail_years"]["p50"]
+            np.testing.assert_allclose(rows.life_years_p50.to_numpy(),
+                                       [np.inf if v is None else v for v in along], rtol=1e-9)

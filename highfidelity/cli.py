@@ -118,6 +118,12 @@ def add_common_options(parser: argparse.ArgumentParser, *, on_subcommand: bool =
                             help="no progress bars or progress lines on stderr")
 
 
+def json_format(command: str) -> str:
+    """The ``format`` key of a command's JSON output (layouts in the README's "JSON
+    layouts"; the number changes whenever a key is renamed or removed)."""
+    return f"frog-fatigue/{command}/1"
+
+
 def print_json(obj) -> None:
     json.dump(obj, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
@@ -140,7 +146,7 @@ def _cmd_track(args) -> int:
     from .track import build_track
 
     track = build_track(load_turnout(args.turnout))
-    summary = track_summary(track)
+    summary = {"format": json_format("track"), **track_summary(track)}
     if args.json:
         print_json(summary)
         return 0
@@ -149,7 +155,7 @@ def _cmd_track(args) -> int:
         print(f"  {r['name']:9s} x {r['x_start_m']:7.2f} .. {r['x_end_m']:6.2f} m, "
               f"{r['elements']:4d} elements, {r['output_sections']:4d} output sections")
     for key, value in summary.items():
-        if key not in ("rails", "dofs"):
+        if key not in ("rails", "dofs", "format"):
             print(f"  {key}: {value}")
     return 0
 
@@ -188,7 +194,9 @@ def _cmd_static(args) -> int:
         load_kn = 100.0 if args.load_kn is None else args.load_kn
         kwargs["load_n"] = load_kn * 1e3
     result = static_check(track, rail=args.rail, position_m=args.position_m, **kwargs)
-    out = result.to_json()
+    out = {"format": json_format("static"), **result.to_json()}
+    # one key per number: the loaded rail's deflection is given at its sections_m
+    out["deflection_along"][out["rail"]].pop("x_m", None)
     if args.out:
         from .plots import plot_static
 
@@ -245,7 +253,8 @@ def _cmd_simulate(args) -> int:
     except SimulationError as exc:
         print(f"frog: simulation failed: {exc}", file=sys.stderr)
         return 1
-    summary = passage.summary()
+    summary = {"format": json_format("simulate"), **passage.summary()}
+    summary.pop("speed_kmh")  # one key per number: it is inputs.speed_kmh
     summary["total_s"] = round(time.perf_counter() - t0, 3)
     out_dir = Path(args.out) if args.out else Path("out") / f"simulate-{args.vehicle}"
     out_dir.mkdir(parents=True, exist_ok=True)

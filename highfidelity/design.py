@@ -336,7 +336,10 @@ def _cmd_design(args) -> int:
     if args.json:
         from .cli import print_json
 
-        print_json({"out": str(path), "design": {k: v for k, v in meta.items() if k != "coverage"},
+        from .cli import json_format
+
+        print_json({"format": json_format("design"), "out": str(path),
+                    "design": {k: v for k, v in meta.items() if k != "coverage"},
                     "coverage": cov})
         return 0
     print(f"design: {cov['n_cases']} {args.vehicle} cases ({args.method}, seed {args.seed}, "

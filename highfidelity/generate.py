@@ -623,7 +623,9 @@ def _cmd_generate(args) -> int:
                          retry_failed=args.retry_failed, cycle_floor_mpa=args.cycle_floor_mpa,
                          command=command)
     if args.json:
-        print_json(summary)
+        from .cli import json_format
+
+        print_json({"format": json_format("generate"), **summary})
     else:
         print(f"generate: {summary['n_design']} cases of {summary['vehicle']} in {summary['design']}: "
               f"{summary['n_ok']} ok, {summary['n_failed']} failed, {summary['n_skipped']} were already done, "

@@ -178,6 +178,9 @@ def life_query(
     for li, lv in enumerate(main.levels):
         d = result["levels"][f"{lv:g}"]
         cs = int(main.critical_section[li])
+        # one key per number: the critical section's entry is life_passages_quantiles; the
+        # lives of every section are the table's (--csv, reliability.tables.life_table)
+        d.pop("life_passages_quantiles_per_section", None)
         if member_q:
             q = np.array([r.life_quantiles[li, cs] for r in member_q])
             d["surrogate_interval_life_passages"] = {

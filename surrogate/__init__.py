@@ -15,4 +15,17 @@ from .model_io import load_model, save_model
 from .targets import TARGET_NAMES, TargetSettings
 
 __all__ = ["load_model", "save_model", "SurrogateModel", "OutOfRangeWarning",
-           "TargetSettings", "TARGET_NAMES"]
+           "TargetSettings", "TARGET_NAMES", "predict_stress"]
+
+
+# The Python API (README "Python API"), imported on first use so that importing the
+# package stays cheap: surrogate.predict_stress.
+_API = ('predict_stress',)
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -111,7 +111,9 @@ def _cmd_train(args) -> int:
                              baselines=not args.no_baselines,
                              learning_curve=not args.no_learning_curve)
     save_model(result.model, out)
-    report = dict(result.report)
+    from highfidelity.cli import json_format
+
+    report = {"format": json_format("train-surrogate"), **result.report}
     report["model_dir"] = str(out)
     report["figures"] = plot_training(result, out)
     from highfidelity.dataset import atomic_write_text

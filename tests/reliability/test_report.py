@@ -255,3 +255,4 @@ def test_life_table_next_to_report_json_holds_its_numbers(report):
             along = blk["along_rail_years"]["p50"]
             np.testing.assert_allclose(rows.life_years_p50.to_numpy(),
                                        [np.inf if v is None else v for v in along], rtol=1e-9)
+

@@ -1,0 +1,55 @@
+"""Fatigue life along the point rail for the default traffic mix, at the three survival
+levels, from the shipped surrogates (runs from any directory after ``pip install``)::
+
+    python examples/life_along_rail.py --out life_along_rail.png [--samples 200000]
+
+Draws the median life (line) and the 1 %–50 % band of the life distribution over random
+operating conditions per section, marks the critical section, and prints it with its
+median life per level.  Sections where no cycle reaches the omission level (infinite
+life) are left out of the plot.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="life_along_rail.png", help="figure (PNG)")
+    ap.add_argument("--samples", type=int, default=200_000, help="Monte Carlo samples per vehicle")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import reliability
+
+    life = reliability.fatigue_life(samples=args.samples, seed=args.seed)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for lv, rows in life.groupby("survival_pct"):
+        rows = rows[np.isfinite(rows["life_years_p50"])]
+        line, = ax.plot(rows["section_m"], rows["life_years_p50"], label=f"{lv:g} % survival")
+        ax.fill_between(rows["section_m"], rows["life_years_p1"], rows["life_years_p50"],
+                        color=line.get_color(), alpha=0.2, lw=0)
+        crit = rows[rows["is_critical_section"]].iloc[0]
+        ax.plot([crit["section_m"]], [crit["life_years_p50"]], "v", color=line.get_color())
+        print(f"survival {lv:g} %: critical section x = {crit['section_m']:.2f} m, "
+              f"median life {crit['life_years_p50']:.3g} years, 1 % life {crit['life_years_p1']:.3g} years")
+    ax.set_yscale("log")
+    ax.set_xlabel("distance from the point-rail tip x (m)")
+    ax.set_ylabel("fatigue life (years)")
+    ax.set_title(f"point-rail life, default traffic mix ({args.samples:,} samples; band: 1 %–50 %)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=120)
+    print(f"figure: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,110 @@
+"""The surrogate in a notebook: :func:`predict_stress` (re-exported as
+``surrogate.predict_stress``).
+
+Answers without the solver, from the shipped models (package data,
+:mod:`surrogate.shipped`) or any model directory; the answer is a pandas DataFrame, one
+row per case and section, whose column names carry their units.  Loaded models are kept
+for later calls.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["predict_stress", "PREDICT_COLUMNS"]
+
+#: Columns after the case number and the 7 inputs (``_low``/``_high``: the ensemble
+#: members' min–max, as in ``frog predict --json``).
+PREDICT_COLUMNS = ("section_m", "peak_stress_mpa", "peak_stress_low_mpa", "peak_stress_high_mpa",
+                   "equivalent_stress_mpa", "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
+                   "out_of_training_range")
+
+_MODELS: dict = {}
+
+
+def _model(vehicle: str, model_dir):
+    from .model_io import load_model
+    from .shipped import default_model_dir
+
+    d = Path(model_dir) if model_dir is not None else default_model_dir(vehicle)
+    key = (vehicle, str(d.resolve()))
+    if key not in _MODELS:
+        _MODELS[key] = load_model(d, vehicle=vehicle)
+    return _MODELS[key]
+
+
+def _cases(vehicle: str, inputs: dict) -> np.ndarray:
+    """The (n, 7) input matrix: unset inputs nominal, the given ones broadcast together;
+    names and ranges checked as ``--set`` checks them."""
+    from highfidelity.case import nominal_inputs
+    from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
+    from highfidelity.params import ParameterError, check_number
+
+    values = nominal_inputs(vehicle)  # checks the vehicle name
+    arrays = {}
+    for name, value in inputs.items():
+        input_by_name(name)  # unknown names → one line with a hint
+        try:
+            arrays[name] = np.asarray(value, dtype=np.float64).ravel()
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name}: expected a number or a sequence of numbers, "
+                                 f"got {value!r}") from None
+    sizes = {a.size for a in arrays.values()} - {1}
+    if len(sizes) > 1:
+        raise ParameterError("predict_stress: the inputs given as sequences must have the same "
+                             f"length, got {sorted(sizes)}")
+    n = sizes.pop() if sizes else 1
+    if n == 0:
+        raise ParameterError("predict_stress: an input was given as an empty sequence")
+    x = np.empty((n, len(INPUT_NAMES)))
+    for j, r in enumerate(RANDOM_INPUTS):
+        a = arrays.get(r.name, np.array([values[r.name]]))
+        for v in (a[~np.isfinite(a)][:1] if not np.isfinite(a).all() else (a.min(), a.max())):
+            check_number(r.name, float(v), r.lo, r.hi)
+        x[:, j] = a
+    return x
+
+
+def predict_stress(vehicle: str = "passenger", *, model_dir: str | Path | None = None,
+                   **inputs):
+    """Peak and damage-equivalent rail-bottom stress per section from the surrogate.
+
+    Parameters
+    ----------
+    vehicle : ``passenger`` or ``freight``
+    model_dir : a model directory (default: the shipped model of ``vehicle``)
+    **inputs : any of the 7 random inputs by name, each a number or a sequence of numbers
+        (sequences of equal length are cases side by side: ``speed_kmh=[80, 100, 120]``);
+        unset ones at the vehicle's nominal values.  Out-of-range values raise
+        :class:`highfidelity.params.ParameterError` (one line: the name and its range).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case and section: ``case``, the 7 inputs, then
+        :data:`PREDICT_COLUMNS` (MPa; ``out_of_training_range`` marks a case the
+        network extrapolates to).
+    """
+    import pandas as pd
+
+    from highfidelity.inputs import INPUT_NAMES
+
+    x = _cases(vehicle, inputs)
+    model = _model(vehicle, model_dir)
+    mean = model.predict(x, warn=False)
+    mem = model.predict_members(x, warn=False)
+    lo_x, hi_x = model.training_range
+    outside = ~np.all((x >= lo_x) & (x <= hi_x), axis=1)
+    n, m = x.shape[0], model.sections_m.size
+    cols = {"case": np.repeat(np.arange(n), m)}
+    for j, name in enumerate(INPUT_NAMES):
+        cols[name] = np.repeat(x[:, j], m)
+    cols["section_m"] = np.tile(model.sections_m, n)
+    for key in ("peak_stress_mpa", "equivalent_stress_mpa"):
+        base = key[: -len("_mpa")]
+        cols[key] = np.asarray(mean[key], dtype=np.float64).ravel()
+        cols[f"{base}_low_mpa"] = np.asarray(mem[key], dtype=np.float64).min(axis=0).ravel()
+        cols[f"{base}_high_mpa"] = np.asarray(mem[key], dtype=np.float64).max(axis=0).ravel()
+    cols["out_of_training_range"] = np.repeat(outside, m)
+    return pd.DataFrame(cols)

@@ -78,11 +78,6 @@ def _cmd_train(args) -> int:
     check_number("--trials", args.trials, 0, 10_000, integer=True)
     check_number("--ensemble", args.ensemble, 1, 64, integer=True)
     check_number("--seed", args.seed, 0, 2 ** 63 - 1, integer=True)
-    from .shipped import DATASETS_HINT
-
-    for flag, path in (("--data", args.data), ("--test", args.test)):
-        if path is not None and not Path(path).is_dir():
-            raise ParameterError(f"{flag} {path}: no such dataset directory ({DATASETS_HINT})")
 
     import optuna
 
@@ -100,16 +95,39 @@ def _cmd_train(args) -> int:
     from .train import TrainConfig
 
     config = TrainConfig() if args.max_epochs is None else TrainConfig(max_epochs=args.max_epochs)
+    from .shipped import DATASETS_HINT
+
+    for flag, path in (("--data", args.data), ("--test", args.test)):
+        if path is not None and not Path(path).is_dir():
+            raise ParameterError(f"{flag} {path}: no such dataset directory ({DATASETS_HINT})")
     train = load_dataset(args.data)
     test = load_dataset(args.test) if args.test else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out {out}: exists and is not a directory")
-    result = train_surrogate(train, test, trials=args.trials, ensemble=args.ensemble,
-                             seed=args.seed, storage=args.storage, targets=targets,
-                             config=config,
-                             baselines=not args.no_baselines,
-                             learning_curve=not args.no_learning_curve)
+    from highfidelity.cli import progress_bar
+
+    from .pipeline import TRAIN_STAGES
+
+    stages = [st for st in TRAIN_STAGES if not (st == "baselines" and args.no_baselines)
+              and not (st == "learning curve" and args.no_learning_curve)]
+    bar = progress_bar(args, total=len(stages), desc="train-surrogate", unit="stage")
+    seen: list[str] = []
+
+    def progress(stage: str) -> None:
+        if seen:
+            bar.update(1)
+        seen.append(stage)
+        bar.set_description(f"train-surrogate: {stage}")
+
+    try:
+        result = train_surrogate(train, test, trials=args.trials, ensemble=args.ensemble,
+                                 seed=args.seed, storage=args.storage, targets=targets,
+                                 config=config,
+                                 baselines=not args.no_baselines,
+                                 learning_curve=not args.no_learning_curve, progress=progress)
+    finally:
+        bar.close()
     save_model(result.model, out)
     from highfidelity.cli import json_format
 

@@ -40,6 +40,9 @@ __all__ = ["TrainingResult", "train_surrogate", "DEFAULT_TRIALS", "DEFAULT_ENSEM
 
 log = logging.getLogger(__name__)
 
+#: The stages ``train_surrogate`` reports to its ``progress`` callable, in order.
+TRAIN_STAGES = ("tuning", "ensemble", "baselines", "learning curve")
+
 #: Default tuning budget and ensemble size: a few minutes on 2 cores for ~512 runs.
 DEFAULT_TRIALS = 12
 DEFAULT_ENSEMBLE = 5
@@ -118,7 +121,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
                     ensemble: int = DEFAULT_ENSEMBLE, seed: int = 0,
                     storage: str | None = None, targets: TargetSettings | None = None,
                     config: TrainConfig | None = None, baselines: bool = True,
-                    learning_curve: bool = True) -> TrainingResult:
+                    learning_curve: bool = True, progress=None) -> TrainingResult:
     """Train, evaluate and describe a surrogate (see the module notes).
 
     Parameters
@@ -137,6 +140,9 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         Life parameters of the equivalent-stress target.
     config : TrainConfig, optional
         Base configuration (the tuner changes its architecture and optimiser fields).
+    progress : callable, optional
+        ``progress(stage)`` is told each stage as it starts (:data:`TRAIN_STAGES`; the
+        baselines and the learning curve only when asked for).
 
     Returns
     -------
@@ -169,8 +175,11 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
     scaling = fit_scaling(x_tr[split[0]], y_tr[split[0]])
     x_s, y_s = scaling.scale_x(x_tr), scaling.scale_y(y_tr)
     study_name = f"frog-surrogate-{train.checksum[:16]}-seed{seed}"
+    say = progress if progress is not None else (lambda stage: None)
+    say("tuning")
     best, tuning = tune(x_s, y_s, split, trials=trials, seed=s_tune, base=base,
                         storage=storage, study_name=study_name)
+    say("ensemble")
     members = fit_ensemble(x_s, y_s, best, k=ensemble, seed=s_members, first_split=split)
     train_s = time.perf_counter() - t0
 
@@ -215,6 +224,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
 
     baseline_pred = {}
     if baselines:
+        say("baselines")
         report["baselines"] = {}
         for name in BASELINES:
             bm, fit_s = fit_baseline(name, x_tr, y_tr, seed=s_gp % (2 ** 31))
@@ -223,6 +233,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
             report["baselines"][name] = {**_short(_metrics(y_te, p, sections)),
                                          "fit_s": round(fit_s, 3)}
     if learning_curve:
+        say("learning curve")
         report["learning_curve"] = _learning_curve(x_tr, y_tr, x_te, y_te, sections, best,
                                                    seed=s_curve, baselines=baselines)
 

@@ -57,3 +57,18 @@ def test_mismatched_datasets_refused(tmp_path, synthetic_data):
     tiny = load_dataset(write_synthetic_dataset(tmp_path / "t", 4, seed=1))
     with pytest.raises(ParameterError, match="at least"):
         train_surrogate(tiny, None, **FAST)
+
+
+def test_progress_is_told_each_stage_in_order(synthetic_data):
+    from surrogate.pipeline import TRAIN_STAGES
+
+    train, test = synthetic_data
+    cfg = TrainConfig(max_epochs=5, patience=5)
+    seen = []
+    train_surrogate(train, test, config=cfg, progress=seen.append,
+                    **{**FAST, "trials": 0, "ensemble": 1})
+    assert seen == ["tuning", "ensemble"]
+    seen.clear()
+    train_surrogate(train, test, config=cfg, progress=seen.append,
+                    **{**FAST, "trials": 0, "ensemble": 1, "baselines": True, "learning_curve": True})
+    assert seen == list(TRAIN_STAGES)

@@ -342,7 +342,8 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         "life_log10_error_max": (summary["life_log10_error_max"], tol.life_log10_error_max, "<="),
         "coverage": (summary["coverage"], tol.coverage_min, ">="),
     }
-    verdict = {k: {"value": v, "tolerance": t, "rule": r,
+    # one key per number: a check's value is the vehicle's key of the same name
+    verdict = {k: {"tolerance": t, "rule": r,
                    "passed": bool(v <= t if r == "<=" else v >= t)} for k, (v, t, r) in checks.items()}
     per_section_max = e.max(axis=0)
     ids = [int(c) for c in dataset.case_ids]
@@ -707,7 +708,7 @@ def _cmd_validate(args) -> int:
         print(f"{v}: {r['spot_checks']} spot checks, surrogate vs solver "
               f"({'PASSED' if r['passed'] else 'FAILED'})")
         for name, c in r["checks"].items():
-            val = f"{c['value']:.3f} decades" if "log10" in name else _pct(c["value"])
+            val = f"{r[name]:.3f} decades" if "log10" in name else _pct(r[name])
             t = f"{c['tolerance']:.3f} decades" if "log10" in name else _pct(c["tolerance"])
             print(f"  {name:22s} {val:>14s}  (tolerance {c['rule']} {t})  "
                   f"{'ok' if c['passed'] else 'FAIL'}")

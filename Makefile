@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow test-wheel bench clean
 
 setup: $(VENV)/.installed
 
@@ -34,6 +34,11 @@ test: setup
 
 test-slow: setup
 	$(PY) -m pytest -m slow
+
+# the built wheel installed (not editable) in a fresh environment runs `frog life --json`
+# from another directory (slow tier; about a minute; CI runs it after `make test`)
+test-wheel: setup
+	$(PY) -m pytest -m slow tests/test_wheel.py
 
 bench: setup
 	for b in benchmarks/*.py; do $(PY) $$b; done

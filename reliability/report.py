@@ -60,6 +60,8 @@ DEFAULT_VALIDATION = Path("out") / "validate" / "validation.json"
 #: The life table (as ``frog life --csv``; rows of each vehicle alone and of the mix),
 #: written next to ``report.json``.
 LIFE_TABLE_FILE = "life.csv"
+#: The stress table of ``frog predict --csv`` for each vehicle at its nominal inputs.
+STRESS_TABLE_FILE = "stress.csv"
 #: Monte Carlo samples of each life query (``frog life``'s default)
 DEFAULT_SAMPLES = 1_000_000
 #: surrogate samples behind the box plots of the peak stress along the rail
@@ -513,9 +515,16 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
 
     from .tables import life_table
 
+    from highfidelity.case import Case
+    from surrogate.cli import predict_summary, stress_table
+
     table = pd.concat([life_table(r, vehicle=k, members=r.meta.get("member_results", ()))
                        for k, r in life_results.items()], ignore_index=True)
-    report["tables"] = {"life": str(write_table(table, out / LIFE_TABLE_FILE).relative_to(out))}
+    # and the one of `frog predict --vehicle V --csv` (each vehicle at its nominal inputs)
+    stress = pd.concat([stress_table(predict_summary(models[v], Case.nominal(v))) for v in vehicles],
+                       ignore_index=True)
+    report["tables"] = {"life": str(write_table(table, out / LIFE_TABLE_FILE).relative_to(out)),
+                        "stress": str(write_table(stress, out / STRESS_TABLE_FILE).relative_to(out))}
     report["wall_s"] = round(time.perf_counter() - t0, 3)
     atomic_write_text(out / "report.json", json.dumps(report, indent=2, allow_nan=False))
     say("writing the page")
@@ -909,7 +918,7 @@ def _cmd_report(args) -> int:
     val = rep.get("validation")
     print(f"  validation: {'none found (run frog validate)' if not val else ('passed' if val['passed'] else 'FAILED')}")
     print(f"  figures: {Path(args.out) / 'figures'}  data: {Path(args.out) / 'report.json'}, "
-          f"{Path(args.out) / rep['tables']['life']}")
+          + ", ".join(str(Path(args.out) / t) for t in rep["tables"].values()))
     print(f"report: {Path(rep['html']).resolve()}")
     return 0
 

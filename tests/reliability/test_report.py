@@ -235,7 +235,16 @@ def test_life_table_next_to_report_json_holds_its_numbers(report):
     root, rep = report
     out = root / "out"
     doc = json.loads((out / "report.json").read_text())
-    assert doc["tables"] == {"life": "life.csv"}
+    assert doc["tables"] == {"life": "life.csv", "stress": "stress.csv"}
+    from surrogate.cli import STRESS_COLUMNS
+
+    stress = pd.read_csv(out / "stress.csv")
+    assert list(stress.columns) == list(STRESS_COLUMNS)
+    for v in ("passenger", "freight"):
+        rows = stress[stress.vehicle == v]
+        np.testing.assert_allclose(rows.section_m, doc["vehicles"][v]["stress_distribution"]["sections_m"])
+        assert (rows.peak_stress_low_mpa <= rows.peak_stress_mpa + 1e-3).all()
+        assert (rows.peak_stress_mpa <= rows.peak_stress_high_mpa + 1e-3).all()
     table = pd.read_csv(out / "life.csv")
     assert list(table.columns) == [c for c in LIFE_COLUMNS if not c.startswith(("target", "p_fail"))]
     n_sec = len(doc["vehicles"]["freight"]["stress_distribution"]["sections_m"])

@@ -7,6 +7,10 @@ geometry (:mod:`.sections`, :mod:`.point_rail`) → FE track (:mod:`.beam`,
 recovery (:mod:`.stress`, :mod:`.rainflow`) → runner (:mod:`.simulate`) → `Passage`
 (:mod:`.passage`).  Importing the package does no work.
 """
+#: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
+#: projects named ``surrogate`` and ``reliability``).
+__distribution__ = "frog-fatigue"
+__all__ = ['simulate_passage', 'PassageResult']
 __version__ = "0.2.0"
 
 #: Modules and data files whose content decides a passage's numbers: their digest
@@ -45,3 +49,16 @@ def solver_source_digest() -> str:
             data = ast.dump(tree, include_attributes=False).encode()
         h.update(name.encode() + b"\0" + data)
     return h.hexdigest()
+
+
+# The Python API (README "Python API"), imported on first use so that importing the
+# package stays cheap: highfidelity.simulate_passage, highfidelity.PassageResult.
+_API = ('simulate_passage', 'PassageResult')
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -374,7 +374,8 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         "life_log10_error_max": (summary["life_log10_error_max"], tol.life_log10_error_max, "<="),
         "coverage": (summary["coverage"], tol.coverage_min, ">="),
     }
-    verdict = {k: {"value": v, "tolerance": t, "rule": r,
+    # one key per number: a check's value is the vehicle's key of the same name
+    verdict = {k: {"tolerance": t, "rule": r,
                    "passed": bool(v <= t if r == "<=" else v >= t)} for k, (v, t, r) in checks.items()}
     per_section_max = e.max(axis=0)
     ids = [int(c) for c in dataset.case_ids]
@@ -639,7 +640,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
     ----------
     vehicle : "passenger", "freight" or "both"
     model_dir : a directory with ``passenger/`` and ``freight/`` models, or one model's
-        directory for a single vehicle (default: the shipped ``datasets/models``)
+        directory for a single vehicle (default: the shipped models, package data ``surrogate/models``)
     spot_checks : cases per vehicle (scheme: module docstring)
     seed : seed of the cases
     scheduler, workers : an existing Dask scheduler, or the local cluster's processes
@@ -737,9 +738,11 @@ def _cmd_validate(args) -> int:
     _quiet_dask()
     tol = Tolerances(stress_rel_error_p95=args.stress_p95, stress_rel_error_max=args.stress_max,
                      life_log10_error_max=args.life_max, coverage_min=args.coverage_min)
-    progress = not args.json and sys.stderr.isatty()
+    from highfidelity.cli import show_progress
+
+    progress = show_progress(args)
     _vehicles(args.vehicle)  # a wrong name fails here, before anything is printed
-    if not args.json:
+    if not args.json and not getattr(args, "quiet", False):
         print(f"validate: {args.spot_checks} spot checks per vehicle ({args.vehicle}) on the full "
               "solver ...", file=sys.stderr, flush=True)
     res = validate(args.vehicle, model_dir=args.model, spot_checks=args.spot_checks, seed=args.seed,
@@ -752,7 +755,7 @@ def _cmd_validate(args) -> int:
         print(f"{v}: {r['spot_checks']} spot checks, surrogate vs solver "
               f"({'PASSED' if r['passed'] else 'FAILED'})")
         for name, c in r["checks"].items():
-            val = f"{c['value']:.3f} decades" if "log10" in name else _pct(c["value"])
+            val = f"{r[name]:.3f} decades" if "log10" in name else _pct(r[name])
             t = f"{c['tolerance']:.3f} decades" if "log10" in name else _pct(c["tolerance"])
             print(f"  {name:22s} {val:>14s}  (tolerance {c['rule']} {t})  "
                   f"{'ok' if c['passed'] else 'FAIL'}")
@@ -787,7 +790,7 @@ def add_validate_command(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--vehicle", default="both", help="passenger, freight or both (default both)")
     p.add_argument("--model", metavar="DIR", default=None,
                    help="surrogate models: a directory with passenger/ and freight/ "
-                        "(default: the shipped datasets/models)")
+                        "(default: the shipped models, package data surrogate/models)")
     p.add_argument("--spot-checks", type=int, default=DEFAULT_SPOT_CHECKS, metavar="N",
                    help=f"spot checks per vehicle (default {DEFAULT_SPOT_CHECKS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the spot-check cases (default 0)")

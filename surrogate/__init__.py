@@ -9,14 +9,20 @@ calibrated interval) and :mod:`~surrogate.distill` (the student network)) →
 :mod:`~surrogate.model` / :mod:`~surrogate.model_io` (the saved model the reliability
 layer loads and serves with numpy alone).
 
-The names below are imported on first use (PEP 562), so that ``import surrogate.cli``
-(``frog --help``) loads neither numpy nor numba.
+The names below — and the Python API, :func:`surrogate.predict_stress` (README "Python
+API") — are imported on first use (PEP 562), so that ``import surrogate.cli`` (``frog
+--help``) loads neither numpy nor numba.
 """
+#: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
+#: projects named ``surrogate`` and ``reliability``).
+__distribution__ = "frog-fatigue"
+
 __all__ = ["load_model", "save_model", "SurrogateModel", "OutOfRangeWarning",
-           "TargetSettings", "TARGET_NAMES"]
+           "TargetSettings", "TARGET_NAMES", "predict_stress"]
 
 _WHERE = {"load_model": "model_io", "save_model": "model_io", "SurrogateModel": "model",
-          "OutOfRangeWarning": "model", "TargetSettings": "targets", "TARGET_NAMES": "targets"}
+          "OutOfRangeWarning": "model", "TargetSettings": "targets", "TARGET_NAMES": "targets",
+          "predict_stress": "api"}
 
 
 def __getattr__(name: str):

@@ -16,15 +16,13 @@ from pathlib import Path
 
 from highfidelity.params import ParameterError
 
+from .shipped import default_model_dir, models_root
+
 __all__ = ["main", "register", "build_parser", "default_model_dir", "MODELS_ROOT"]
 
-#: Shipped default models, one directory per vehicle (resolved from the package location,
-#: so it works from any working directory).
-MODELS_ROOT = Path(__file__).resolve().parents[1] / "datasets" / "models"
-
-
-def default_model_dir(vehicle: str) -> Path:
-    return MODELS_ROOT / vehicle
+#: Shipped default models, one directory per vehicle: package data of ``surrogate``
+#: (:mod:`surrogate.shipped`), so they are found from any working directory.
+MODELS_ROOT = models_root()
 
 
 def _print_json(obj) -> None:
@@ -113,21 +111,47 @@ def _cmd_train(args) -> int:
     from .train import TrainConfig
 
     config = TrainConfig() if args.max_epochs is None else TrainConfig(max_epochs=args.max_epochs)
+    from .shipped import DATASETS_HINT
+
+    for flag, path in (("--data", args.data), ("--test", args.test)):
+        if path is not None and not Path(path).is_dir():
+            raise ParameterError(f"{flag} {path}: no such dataset directory ({DATASETS_HINT})")
     train = load_dataset(args.data)
     test = load_dataset(args.test) if args.test else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out {out}: exists and is not a directory")
-    result = train_surrogate(train, test, trials=args.trials, ensemble=args.ensemble,
-                             seed=args.seed, storage=args.storage, targets=targets,
-                             config=config,
-                             baselines=not args.no_baselines,
-                             learning_curve=not args.no_learning_curve,
-                             calibration_fraction=args.calibration_fraction,
-                             interval_level=args.interval_level,
-                             distill_samples=args.distill_samples or None)
+    from highfidelity.cli import progress_bar
+
+    from .pipeline import TRAIN_STAGES
+
+    stages = [st for st in TRAIN_STAGES if not (st == "baselines" and args.no_baselines)
+              and not (st == "learning curve" and args.no_learning_curve)]
+    bar = progress_bar(args, total=len(stages), desc="train-surrogate", unit="stage")
+    seen: list[str] = []
+
+    def progress(stage: str) -> None:
+        if seen:
+            bar.update(1)
+        seen.append(stage)
+        bar.set_description(f"train-surrogate: {stage}")
+
+    try:
+        result = train_surrogate(train, test, trials=args.trials, ensemble=args.ensemble,
+                                 seed=args.seed, storage=args.storage, targets=targets,
+                                 config=config,
+                                 baselines=not args.no_baselines,
+                                 learning_curve=not args.no_learning_curve,
+                                 calibration_fraction=args.calibration_fraction,
+                                 interval_level=args.interval_level,
+                                 distill_samples=args.distill_samples or None,
+                                 progress=progress)
+    finally:
+        bar.close()
     save_model(result.model, out)
-    report = dict(result.report)
+    from highfidelity.cli import json_format
+
+    report = {"format": json_format("train-surrogate"), **result.report}
     report["model_dir"] = str(out)
     report["figures"] = plot_training(result, out)
     from highfidelity.dataset import atomic_write_text
@@ -175,7 +199,37 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
     add_vehicle_args(p)  # the same --vehicle / --set as `frog simulate`
     p.add_argument("--model", metavar="DIR", default=None,
                    help=f"surrogate model directory (default {MODELS_ROOT}/VEHICLE)")
+    p.add_argument("--csv", metavar="FILE", default=None,
+                   help="also write the stress table (one row per section) as CSV, or Parquet "
+                        "when FILE ends in .parquet")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+#: ``format`` of the JSON of ``frog predict`` (layout in the README's "JSON layouts").
+PREDICT_FORMAT = "frog-fatigue/predict/1"
+
+#: Columns of the stress table of ``frog predict --csv``, in order: the JSON's per-section
+#: keys (``_low``/``_high``: the calibrated predictive interval, empty for an uncalibrated
+#: model; ``_members_min``/``_members_max``: the ensemble members' min–max).
+STRESS_COLUMNS = ("vehicle", "section_m", "peak_stress_mpa", "peak_stress_low_mpa",
+                  "peak_stress_high_mpa", "peak_stress_members_min_mpa",
+                  "peak_stress_members_max_mpa", "peak_stress_std_mpa", "equivalent_stress_mpa",
+                  "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
+                  "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
+                  "is_critical_section")
+
+
+def stress_table(summary: dict):
+    """The stress table of one :func:`predict_summary`: a pandas DataFrame with one row per
+    section, columns :data:`STRESS_COLUMNS`."""
+    import numpy as np
+    import pandas as pd
+
+    df = pd.DataFrame({c: summary[c if c != "section_m" else "sections_m"]
+                       for c in STRESS_COLUMNS[1:-1]})
+    df.insert(0, "vehicle", summary["vehicle"])
+    df["is_critical_section"] = np.isclose(df["section_m"].to_numpy(), summary["critical_section_m"])
+    return df[list(STRESS_COLUMNS)]
 
 
 def predict_summary(model, case) -> dict:
@@ -196,7 +250,7 @@ def predict_summary(model, case) -> dict:
         n_out = model.count_out_of_range(x)
         iv = model.predict_interval(x, warn=False)
     r = lambda a: None if a is None else np.round(np.asarray(a)[0], 3).tolist()  # noqa: E731
-    out = {"vehicle": case.vehicle, "inputs": case.inputs(),
+    out = {"format": PREDICT_FORMAT, "vehicle": case.vehicle, "inputs": case.inputs(),
            "sections_m": np.round(model.sections_m, 4).tolist()}
     for t in ("peak_stress_mpa", "equivalent_stress_mpa"):
         d, base = iv[t], t[:-len("_mpa")]
@@ -232,6 +286,11 @@ def _cmd_predict(args) -> int:
 
     sets = parse_sets(args.set)
     case = Case.nominal(args.vehicle, **sets)  # validates names and ranges
+    table_path = None
+    if args.csv is not None:
+        from highfidelity.tables import check_table_path
+
+        table_path = check_table_path("--csv", args.csv)
     mdir = Path(args.model) if args.model else default_model_dir(args.vehicle)
     if not mdir.exists():
         raise ParameterError(f"--model {mdir}: no such model directory"
@@ -243,6 +302,10 @@ def _cmd_predict(args) -> int:
     if out["out_of_training_range"]:
         print(f"{args._prog}: warning: inputs outside the surrogate's training range; "
               "the network extrapolates", file=sys.stderr)
+    if table_path is not None:
+        from highfidelity.tables import write_table
+
+        write_table(stress_table(out), table_path)
     if args.json:
         _print_json(out)
         return 0
@@ -262,6 +325,8 @@ def _cmd_predict(args) -> int:
                                          out["equivalent_stress_mpa"]):
         civ = f"[{lo:8.2f}, {hi:8.2f}]" if lo is not None else ""
         print(f"  {x:5.2f}  {p:9.2f}  {civ:>20s}  [{mlo:8.2f}, {mhi:8.2f}]   {e:9.2f}")
+    if table_path is not None:
+        print(f"  table: {table_path}")
     return 0
 
 
@@ -286,7 +351,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="train-surrogate",
                 description="Train the neural surrogate of the frog solver on a dataset, "
                             "evaluate it on held-out runs and save it.")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    from highfidelity.cli import add_common_options
+
+    add_common_options(p)
     _add_train_args(p)
     p.set_defaults(handler=_cmd_train, _prog="train-surrogate")
     return p
@@ -294,7 +361,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``train-surrogate``."""
-    from highfidelity.cli import run_program
+    from highfidelity.cli import foreign_package, run_program
+
+    problem = foreign_package(("highfidelity", "surrogate"))
+    if problem is not None:
+        print(f"train-surrogate: error: {problem}", file=sys.stderr)
+        return 2
 
     return run_program("train-surrogate", build_parser().parse_args(argv))
 

@@ -48,6 +48,9 @@ __all__ = ["TrainingResult", "train_surrogate", "DEFAULT_TRIALS", "DEFAULT_ENSEM
 
 log = logging.getLogger(__name__)
 
+#: The stages ``train_surrogate`` reports to its ``progress`` callable, in order.
+TRAIN_STAGES = ("tuning", "ensemble", "baselines", "learning curve")
+
 #: Default tuning budget and ensemble size: a few minutes on 2 cores for ~512 runs.
 DEFAULT_TRIALS = 12
 DEFAULT_ENSEMBLE = 5
@@ -132,7 +135,8 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
                     learning_curve: bool = True,
                     calibration_fraction: float = DEFAULT_CALIBRATION_FRACTION,
                     interval_level: float = DEFAULT_LEVEL,
-                    distill_samples: int | None = DEFAULT_DISTILL_SAMPLES) -> TrainingResult:
+                    distill_samples: int | None = DEFAULT_DISTILL_SAMPLES,
+                    progress=None) -> TrainingResult:
     """Train, evaluate and describe a surrogate (see the module notes).
 
     Parameters
@@ -158,6 +162,9 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
         Nominal coverage of the calibrated interval (default 0.9).
     distill_samples : int or None
         Synthetic inputs the distilled student is fitted on (None: no student).
+    progress : callable, optional
+        ``progress(stage)`` is told each stage as it starts (:data:`TRAIN_STAGES`; the
+        baselines and the learning curve only when asked for).
 
     Returns
     -------
@@ -203,8 +210,11 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
     scaling = fit_scaling(x_tr[split[0]], y_tr[split[0]])
     x_s, y_s = scaling.scale_x(x_tr), scaling.scale_y(y_tr)
     study_name = f"frog-surrogate-{train.checksum[:16]}-seed{seed}"
+    say = progress if progress is not None else (lambda stage: None)
+    say("tuning")
     best, tuning = tune(x_s, y_s, split, trials=trials, seed=s_tune, base=base,
                         storage=storage, study_name=study_name)
+    say("ensemble")
     members = fit_ensemble(x_s, y_s, best, k=ensemble, seed=s_members, first_split=split)
     train_s = time.perf_counter() - t0
 
@@ -292,6 +302,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
 
     baseline_pred = {}
     if baselines:
+        say("baselines")
         report["baselines"] = {}
         for name in BASELINES:
             bm, fit_s = fit_baseline(name, x_tr, y_tr, seed=s_gp % (2 ** 31))
@@ -300,6 +311,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
             report["baselines"][name] = {**_short(_metrics(y_te, p, sections)),
                                          "fit_s": round(fit_s, 3)}
     if learning_curve:
+        say("learning curve")
         report["learning_curve"] = _learning_curve(x_tr, y_tr, x_te, y_te, sections, best,
                                                    seed=s_curve, baselines=baselines)
 

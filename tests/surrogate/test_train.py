@@ -75,3 +75,16 @@ def test_no_calibration_split_gives_an_uncalibrated_model(synthetic_data):
     assert "calibration" not in res.model.metadata
     with pytest.raises(ParameterError, match="calibration-fraction"):
         train_surrogate(train, test, calibration_fraction=0.7, **FAST)
+def test_progress_is_told_each_stage_in_order(synthetic_data):
+    from surrogate.pipeline import TRAIN_STAGES
+
+    train, test = synthetic_data
+    cfg = TrainConfig(max_epochs=5, patience=5)
+    seen = []
+    train_surrogate(train, test, config=cfg, progress=seen.append,
+                    **{**FAST, "trials": 0, "ensemble": 1})
+    assert seen == ["tuning", "ensemble"]
+    seen.clear()
+    train_surrogate(train, test, config=cfg, progress=seen.append,
+                    **{**FAST, "trials": 0, "ensemble": 1, "baselines": True, "learning_curve": True})
+    assert seen == list(TRAIN_STAGES)

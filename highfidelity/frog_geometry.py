@@ -29,7 +29,10 @@ from .track import build_track
 from .turnout import Turnout
 from .vehicle import vehicle_by_name
 
-__all__ = ["frog_geometry", "equivalent_conicity", "SLOPE_BASE_M"]
+__all__ = ["frog_geometry", "equivalent_conicity", "SLOPE_BASE_M", "GEOMETRY_FORMAT"]
+
+#: ``format`` of the JSON of ``frog geometry``.
+GEOMETRY_FORMAT = "frog-fatigue/geometry/1"
 
 #: Base over which a slope change is measured (a corner in the path spreads over it).
 SLOPE_BASE_M = 0.05
@@ -83,6 +86,7 @@ def frog_geometry(vehicle: str, turnout: Turnout | None = None) -> dict:
     r_left = cg.table_value("plain", "radius_m", np.zeros(ys.shape), ys)
     dr = r_right - r_left
     return {
+        "format": GEOMETRY_FORMAT,
         "vehicle": vehicle,
         "wheel_profile": cg.wheel.name,
         "x_m": x.tolist(),

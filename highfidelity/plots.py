@@ -105,10 +105,10 @@ def plot_static(result, path: str | Path) -> Path:
     return path
 
 
-def plot_geometry(result: dict, out_dir: str | Path) -> dict[str, str]:
-    """``wheel_path.png`` (rigid path of the frog-side wheel and the two rails' gaps) and
-    ``contact_points.png`` (lateral contact positions on wing and point rail) of
-    :func:`highfidelity.frog_geometry.frog_geometry`."""
+def plot_geometry(result: dict, out_dir: str | Path, prefix: str = "") -> dict[str, str]:
+    """``{prefix}wheel_path.png`` (rigid path of the frog-side wheel and the two rails'
+    gaps) and ``{prefix}contact_points.png`` (lateral contact positions on wing and point
+    rail) of :func:`highfidelity.frog_geometry.frog_geometry`."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -131,7 +131,7 @@ def plot_geometry(result: dict, out_dir: str | Path) -> dict[str, str]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    p1 = out / "wheel_path.png"
+    p1 = out / f"{prefix}wheel_path.png"
     fig.savefig(p1, dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -143,7 +143,7 @@ def plot_geometry(result: dict, out_dir: str | Path) -> dict[str, str]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    p2 = out / "contact_points.png"
+    p2 = out / f"{prefix}contact_points.png"
     fig.savefig(p2, dpi=110)
     plt.close(fig)
     return {"wheel_path": str(p1), "contact_points": str(p2)}

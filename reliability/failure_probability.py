@@ -47,7 +47,6 @@ from highfidelity.params import ParameterError, check_number, did_you_mean
 
 from .distributions import InputDistribution
 from .engine import _pick_stress
-from .rare_events import RareEventResult, mixture_importance_sampling, subset_simulation
 from .sampling import spawn
 from .sn import LifeSettings, TrafficMix
 
@@ -184,7 +183,11 @@ def failure_probabilities(predict: Mapping[str, Callable[[np.ndarray], object]],
     return out
 
 
-def _rare_event(method: str, g, d: int, n: int, rng, confidence: float) -> RareEventResult:
+def _rare_event(method: str, g, d: int, n: int, rng, confidence: float):
+    # imported here: rare_events needs scipy.stats, which `frog life` without a rare-event
+    # method must not load (tests/test_imports.py)
+    from .rare_events import mixture_importance_sampling, subset_simulation
+
     if method == "is":
         return mixture_importance_sampling(g, d, n, seed=rng, confidence=confidence,
                                            form_kwargs=dict(SURROGATE_FORM))

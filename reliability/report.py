@@ -453,6 +453,9 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                 "max_peak_stress_mpa": round(psum["max_peak_stress_mpa"], 3),
                 "steps": psum["steps"], "dt_s": psum["dt_s"], "dofs": psum["dofs"],
                 "wall_s": psum["wall_s"],
+                "max_wheel_flight_ms": psum["max_wheel_flight_ms"],
+                "peak_wheel_load_factor": psum["peak_wheel_load_factor"],
+                "transfer_start_x_m": psum["transfer_start_x_m"],
                 "solver_version": psum["solver_version"],
                 "settings": passage.meta.get("settings"),
             },
@@ -469,6 +472,20 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
             "model": info,
             "distribution": dist.to_dict(),
         }
+        # the frog as this vehicle's wheel sees it (frog geometry): rigid path, transfer
+        from highfidelity.frog_geometry import frog_geometry
+        from highfidelity.plots import plot_geometry
+
+        geo = frog_geometry(v)
+        report["vehicles"][v]["geometry"] = {
+            k: geo[k] for k in ("wheel_profile", "transfer_start_x_m", "transfer_end_x_m",
+                                "transfer_start_top_width_mm", "transfer_end_top_width_mm",
+                                "largest_slope_change_mrad", "largest_slope_change_x_m",
+                                "equivalent_conicity")}
+        report["vehicles"][v]["geometry"]["lowest_wheel_path_mm"] = float(min(geo["wheel_path_mm"]))
+        gfig = plot_geometry(geo, figdir, prefix=f"{v}-")
+        figures[f"{v}-wheel_path"] = gfig["wheel_path"]
+        figures[f"{v}-contact_points"] = gfig["contact_points"]
         figures[f"{v}-stress_time"] = _fig_stress_time(passage, figdir / f"{v}-stress_time.png", title)
         figures[f"{v}-peak_along_rail"] = _fig_peak_along_rail(passage, model,
                                                                figdir / f"{v}-peak_along_rail.png", title)
@@ -739,6 +756,25 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
                                                  for n in INPUT_NAMES) + "</tr><tr>"
           + "".join(f"<td>{num(_ptr(*base, 'passage', 'inputs', n), '.4g')}</td>" for n in INPUT_NAMES)
           + "</tr></table>")
+        ps = d["passage"]
+        start = (f"the point rail takes the leading frog-side wheel at x = "
+                 f"{num(_ptr(*base, 'passage', 'transfer_start_x_m'), '.2f')} m"
+                 if ps.get("transfer_start_x_m") is not None else "the point rail never takes the wheel")
+        w(f"<p>Peak wheel load {num(_ptr(*base, 'passage', 'peak_wheel_load_factor'), '.2f')} × static; "
+          f"longest wheel flight {num(_ptr(*base, 'passage', 'max_wheel_flight_ms'), '.1f')} ms; "
+          f"{start}.</p>")
+        g = (*base, "geometry")
+        w(f"<h3>The frog as the {_e(d['geometry']['wheel_profile'])} wheel sees it (rigid, unloaded)</h3>")
+        w(f"<p>Transfer from x = {num(_ptr(*g, 'transfer_start_x_m'), '.3f')} m (top width "
+          f"{num(_ptr(*g, 'transfer_start_top_width_mm'), '.1f')} mm) to x = "
+          f"{num(_ptr(*g, 'transfer_end_x_m'), '.3f')} m ({num(_ptr(*g, 'transfer_end_top_width_mm'), '.1f')} mm); "
+          f"the wheel path sinks to {num(_ptr(*g, 'lowest_wheel_path_mm'), '.2f')} mm and turns by "
+          f"{num(_ptr(*g, 'largest_slope_change_mrad'), '.1f')} mrad at x = "
+          f"{num(_ptr(*g, 'largest_slope_change_x_m'), '.2f')} m; equivalent conicity on plain track "
+          f"{num(_ptr(*g, 'equivalent_conicity'), '.3f')}.</p>")
+        w("<div class='grid'>" + pg.fig(f"{v}-wheel_path", "Rigid path of the frog-side wheel "
+                                        "(centred and ±3 mm) and the two rails' gaps")
+          + pg.fig(f"{v}-contact_points", "Contact points on the wing and the point rail") + "</div>")
         w("<div class='grid'>" + pg.fig(f"{v}-stress_time", "Stress–time at the critical section")
           + pg.fig(f"{v}-peak_along_rail", "Peak and minimum stress along the point rail; "
                    "dashed: the surrogate at the same inputs") + "</div>")

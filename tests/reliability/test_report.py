@@ -154,7 +154,7 @@ def test_report_renders_with_every_figure_embedded(report):
     page = _Page()
     page.feed((out / "report.html").read_text())
     names = {"stress_time", "peak_along_rail", "stress_boxplot", "life_along_rail", "life_histograms",
-             "sobol", "validation_parity", "validation_errors"}
+             "sobol", "validation_parity", "validation_errors", "wheel_path", "contact_points"}
     expected = {f"{v}-{n}" for v in ("passenger", "freight") for n in names} | {
         "mix-life_along_rail", "mix-life_histograms"}
     assert set(doc["figures"]) == expected

@@ -181,6 +181,10 @@ def life_query(
         # one key per number: the critical section's entry is life_passages_quantiles; the
         # lives of every section are the table's (--csv, reliability.tables.life_table)
         d.pop("life_passages_quantiles_per_section", None)
+        # ... and the rail's quantiles (per sample its weakest section) are the critical
+        # section's for one vehicle, and differ from them by < 1 % for the mix: not repeated
+        for k in ("rail_life_passages_quantiles", "rail_life_years_quantiles"):
+            d.pop(k, None)
         if member_q:
             q = np.array([r.life_quantiles[li, cs] for r in member_q])
             d["surrogate_interval_life_passages"] = {

@@ -54,7 +54,7 @@ log = logging.getLogger(__name__)
 __all__ = ["REPORT_FORMAT", "build_report", "render_html", "resolve_pointer", "add_report_command",
            "DEFAULT_SAMPLES", "BOX_SAMPLES", "SOBOL_BASE_SAMPLES"]
 
-REPORT_FORMAT = "frog-fatigue/report/1"
+REPORT_FORMAT = "frog-fatigue/report/2"  # 2: histogram counts once, no rail quantiles
 DEFAULT_OUT = Path("out") / "report"
 DEFAULT_VALIDATION = Path("out") / "validate" / "validation.json"
 #: The life table (as ``frog life --csv``; rows of each vehicle alone and of the mix),
@@ -117,9 +117,12 @@ def _qkey(p: float) -> str:
     return f"p{100 * p:g}"
 
 
-def _life_block(result, lres) -> dict[str, Any]:
-    """Per level: critical section, quantiles (years) at it and along the rail, histogram."""
+def _life_block(result, lres) -> tuple[dict[str, Any], list[int]]:
+    """Per level: critical section, quantiles (years) at it and along the rail, histogram
+    edges; and the histogram's counts, the same at every level (the P–S–N curves differ by
+    a constant in lg N, so only the edges shift) and so given once."""
     out: dict[str, Any] = {}
+    counts_once: list[int] = []
     tm = lres.traffic
     for li, lv in enumerate(lres.levels):
         key = f"{lv:g}"
@@ -132,17 +135,19 @@ def _life_block(result, lres) -> dict[str, Any]:
             "critical_section": cs,
             "critical_section_m": d["critical_section_m"],
             "life_years_quantiles": d.get("life_years_quantiles", {}),
-            "rail_life_years_quantiles": d.get("rail_life_years_quantiles", {}),
             "expected_life_years": d.get("expected_life_years"),
             "surrogate_interval_life_years": d.get("surrogate_interval_life_years"),
             "life_passages_quantiles": d["life_passages_quantiles"],
             "along_rail_years": {_qkey(p): [_finite(v) for v in q_years[:, j]]
                                  for j, p in enumerate(lres.quantile_probs)},
-            "histogram": {"lg_life_years_edges": [round(float(e) - lg_py, 5) for e in edges],
-                          "counts": [int(c) for c in counts]},
+            "histogram_lg_life_years_edges": [round(float(e) - lg_py, 5) for e in edges],
         }
         out[key] = blk
-    return out
+        if not counts_once:
+            counts_once = [int(c) for c in counts]
+        elif counts_once != [int(c) for c in counts]:  # the statement above is a property
+            raise AssertionError("report: life histograms differ between survival levels")
+    return out, counts_once
 
 
 def _finite(v) -> float | None:
@@ -244,12 +249,12 @@ def _fig_life_along_rail(sections_m, life: Mapping[str, Any], path: Path, title:
     return _save(fig, path)
 
 
-def _fig_histograms(life: Mapping[str, Any], path: Path, title: str) -> str:
+def _fig_histograms(life: Mapping[str, Any], counts, path: Path, title: str) -> str:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 3.2))
+    c = np.asarray(counts, dtype=float)
     for k, (lv, blk) in enumerate(life.items()):
-        e = np.asarray(blk["histogram"]["lg_life_years_edges"])
-        c = np.asarray(blk["histogram"]["counts"], dtype=float)
+        e = np.asarray(blk["histogram_lg_life_years_edges"])
         if c.size:
             ax.stairs(c / c.sum(), e, color=f"C{k}", label=f"{lv} % survival")
     ax.set_xlabel("lg(life in years) at the critical section")
@@ -372,7 +377,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
         say(f"{v}: life query ({samples:,} samples) and sensitivity")
         lj, lres = life_query(v, model_dir=dirs[v], samples=samples, traffic=traffic, seed=seed,
                               settings=st, interval_samples=isamp)
-        life = _life_block(lj, lres)
+        life, hist_counts = _life_block(lj, lres)
         life_results[v] = lres
         # sensitivity of lg life at the critical section of the 99 % level
         li = lres.level_index(SOBOL_LEVEL) if SOBOL_LEVEL in lres.levels else 0
@@ -424,6 +429,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                                     "max_p99_mpa": float(np.max(box["p99"])),
                                     "max_p99_section_m": float(model.sections_m[int(np.argmax(box["p99"]))])},
             "life": life,
+            "life_histogram_counts": hist_counts,
             "life_query": {"samples": lj["samples"], "method": lj["method"], "wall_s": lj["wall_s"],
                            "out_of_training_range_samples": lj["out_of_training_range_samples"],
                            "ensemble_members_interval": lj["ensemble_members_interval"],
@@ -439,7 +445,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                                                       figdir / f"{v}-stress_boxplot.png", title, box_samples)
         figures[f"{v}-life_along_rail"] = _fig_life_along_rail(model.sections_m, life,
                                                                figdir / f"{v}-life_along_rail.png", title)
-        figures[f"{v}-life_histograms"] = _fig_histograms(life, figdir / f"{v}-life_histograms.png", title)
+        figures[f"{v}-life_histograms"] = _fig_histograms(life, hist_counts, figdir / f"{v}-life_histograms.png", title)
         figures[f"{v}-sobol"] = _fig_sobol(sobol, figdir / f"{v}-sobol.png", title)
         trained = dirs[v] / "parity.png"
         if trained.is_file():
@@ -451,15 +457,16 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     say("traffic mix: life query")
     mj, mres = life_query("mix", model_dir=model_dir, samples=samples, traffic=traffic, seed=seed,
                           settings=st, interval_samples=isamp)
-    mix_life = _life_block(mj, mres)
+    mix_life, mix_counts = _life_block(mj, mres)
     life_results["mix"] = mres
     sec = models[vehicles[0]].sections_m
-    report["mix"] = {"traffic": mj.get("traffic"), "life": mix_life, "samples": mj["samples"],
+    report["mix"] = {"traffic": mj.get("traffic"), "life": mix_life,
+                     "life_histogram_counts": mix_counts, "samples": mj["samples"],
                      "wall_s": mj["wall_s"],
                      "out_of_training_range_samples": mj["out_of_training_range_samples"]}
     figures["mix-life_along_rail"] = _fig_life_along_rail(sec, mix_life, figdir / "mix-life_along_rail.png",
                                                           "traffic mix")
-    figures["mix-life_histograms"] = _fig_histograms(mix_life, figdir / "mix-life_histograms.png",
+    figures["mix-life_histograms"] = _fig_histograms(mix_life, mix_counts, figdir / "mix-life_histograms.png",
                                                      "traffic mix")
 
     # validation against the solver (read first, above: a wrong path fails before the work)

@@ -68,6 +68,7 @@ def test_life_json_has_no_repeated_quantiles(capsys):
     out = _json(capsys, ["life", "--vehicle", "freight", "--samples", "5000", "--json"])
     for d in out["levels"].values():
         assert "life_years" not in d and "life_passages_quantiles_per_section" not in d
+        assert "rail_life_years_quantiles" not in d and "rail_life_passages_quantiles" not in d
         assert set(d["life_years_quantiles"]) == {"p0.1", "p1", "p5", "p50"}
     m = out["models"]["freight"]
     assert Path(m["path"]).parts[-3:] == ("surrogate", "models", "freight")

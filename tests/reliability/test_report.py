@@ -236,6 +236,12 @@ def test_life_table_next_to_report_json_holds_its_numbers(report):
     out = root / "out"
     doc = json.loads((out / "report.json").read_text())
     assert doc["tables"] == {"life": "life.csv", "stress": "stress.csv"}
+    assert doc["format"] == "frog-fatigue/report/2"
+    for blk in [doc["vehicles"]["passenger"], doc["vehicles"]["freight"], doc["mix"]]:
+        counts = blk["life_histogram_counts"]  # once: the same at every level
+        assert sum(counts) > 0
+        for lv in blk["life"].values():
+            assert len(lv["histogram_lg_life_years_edges"]) == len(counts) + 1
     from surrogate.cli import STRESS_COLUMNS
 
     stress = pd.read_csv(out / "stress.csv")

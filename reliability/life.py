@@ -239,6 +239,10 @@ def life_query(
         # one key per number: the critical section's entry is life_passages_quantiles; the
         # lives of every section are the table's (--csv, reliability.tables.life_table)
         d.pop("life_passages_quantiles_per_section", None)
+        # ... and the rail's quantiles (per sample its weakest section) are the critical
+        # section's for one vehicle, and differ from them by < 1 % for the mix: not repeated
+        for k in ("rail_life_passages_quantiles", "rail_life_years_quantiles"):
+            d.pop(k, None)
         names = [f"p{100 * p:g}" for p in main.quantile_probs]
         if bound_q:
             # high stress → short life: the upper stress bound gives the lower life bound

@@ -48,6 +48,10 @@ DEFAULT_TRAFFIC = "passenger=640,freight=1500"
 DEFAULT_SAMPLES = 200_000
 #: Samples of the surrogate-uncertainty intervals (per member for the min–max).
 INTERVAL_SAMPLES = 20_000
+#: Up to this many interval samples the members' stresses are kept between the interval
+#: runs (≈ 8 B × sections × (K + 4) per sample: 70 MB at 2e5); beyond, they are recomputed
+#: per run so that memory stays bounded by the batch size.
+MAX_CACHED_INTERVAL_SAMPLES = 200_000
 
 
 def _vehicles(vehicle: str) -> tuple[str, ...]:
@@ -161,6 +165,8 @@ def life_query(
     # evaluated once per batch and shared by every run
     interval_cache: dict = {}
 
+    cache_on = min(n, int(interval_samples)) <= MAX_CACHED_INTERVAL_SAMPLES
+
     def interval_predictor(v, which):
         model = models[v]
 
@@ -168,8 +174,9 @@ def life_query(
             key = (v, x.shape, hashlib.sha1(np.ascontiguousarray(x).view(np.uint8)).hexdigest())
             iv = interval_cache.get(key)
             if iv is None:
-                iv = interval_cache[key] = model.predict_interval(x, targets=(need,),
-                                                                  warn=False)[need]
+                iv = model.predict_interval(x, targets=(need,), warn=False)[need]
+                if cache_on:
+                    interval_cache[key] = iv
             if isinstance(which, int):
                 return as_stress(model, iv["members"][which])
             return as_stress(model, iv[which])

@@ -273,6 +273,9 @@ TRAIN_OPTIONS = {
     "--sn-b-mpa": (bad_floats(0.0, None, lo_open=True), "targets.sn_b_mpa", "(0, inf]"),
     "--goodman-factor": (bad_floats(0.0, None, lo_open=True), "targets.goodman_factor", "(0, inf]"),
     "--omission-level-mpa": (bad_floats(0.0, None), "targets.omission_level_mpa", "[0, inf]"),
+    "--calibration-fraction": (bad_floats(0.0, 0.5), "--calibration-fraction", "[0, 0.5]"),
+    "--interval-level": (bad_floats(0.5, 0.999), "--interval-level", "[0.5, 0.999]"),
+    "--distill-samples": (bad_ints(0, 10_000_000), "--distill-samples", "[0, 1e+07]"),
 }
 
 

@@ -107,3 +107,18 @@ def test_central_value_uses_only_the_needed_outputs(tmp_path, cycles):
                             seed=5, traffic=TrafficMix.parse("freight=1500"))
     np.testing.assert_allclose(main.life_quantiles, ref.life_quantiles, rtol=1e-6)
     assert res["predictive_interval"]["available"] is False  # interval_samples = 0
+
+
+def test_interval_without_the_member_cache_is_the_same(tmp_path, monkeypatch):
+    """Above MAX_CACHED_INTERVAL_SAMPLES the members are recomputed per run (bounded
+    memory): the answer must not change."""
+    import reliability.life as life
+
+    root = _calibrated(tmp_path)
+    kw = dict(model_dir=root, samples=N, interval_samples=N, traffic="freight=1500", seed=8)
+    a, _ = life_query("freight", **kw)
+    monkeypatch.setattr(life, "MAX_CACHED_INTERVAL_SAMPLES", 0)
+    b, _ = life.life_query("freight", **kw)
+    for lv in a["levels"]:
+        for key in ("predictive_interval_life_passages", "surrogate_interval_life_passages"):
+            assert a["levels"][lv][key] == b["levels"][lv][key]

@@ -148,13 +148,14 @@ def serving_threads() -> int:
 
 
 def _pool():
+    """The process's thread pool (a fresh one after a fork: threads do not survive it)."""
     global _POOL
-    if _POOL is None:
+    if _POOL is None or _POOL[0] != os.getpid():
         from concurrent.futures import ThreadPoolExecutor
 
-        _POOL = ThreadPoolExecutor(max_workers=serving_threads(),
-                                   thread_name_prefix="surrogate-forward")
-    return _POOL
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=serving_threads(),
+                                                 thread_name_prefix="surrogate-forward"))
+    return _POOL[1]
 
 
 @contextlib.contextmanager

@@ -89,3 +89,20 @@ def test_chunking_and_threads_do_not_change_the_answer(chunk):
     tol = 1e-6 * np.abs(want).max()  # a few float32 ulps: the sums run in another order
     np.testing.assert_allclose(fwd.members(x), want, rtol=0, atol=tol)
     np.testing.assert_allclose(fwd.mean(x), want.mean(axis=0), rtol=0, atol=tol)
+
+
+def test_serving_works_in_a_forked_child():
+    """A process forked after the thread pool started (e.g. a worker) gets its own pool."""
+    import multiprocessing as mp
+
+    model = load_model(MODELS / "freight", vehicle="freight")
+    x = _box_inputs(model, 3000, seed=6)
+    want = model.predict(x, warn=False)["peak_stress_mpa"]
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_predict_in_child, (x,)).get(timeout=120)
+    np.testing.assert_array_equal(got, want)
+
+
+def _predict_in_child(x):
+    return load_model(MODELS / "freight", vehicle="freight").predict(x, warn=False)["peak_stress_mpa"]

@@ -129,7 +129,9 @@ def ot_form_is(ot, g, d, seed):
     ot.RandomGenerator.SetSeed(seed)
     fun, dist, event = _ot_event(ot, g, d)
     # started off the origin: on the symmetric four-branch system ∇g(0) = 0
-    form = ot.FORM(ot.AbdoRackwitz(), event, ot.Point(d, 0.1))
+    solver = ot.AbdoRackwitz()
+    solver.setStartingPoint(ot.Point(d, 0.1))
+    form = ot.FORM(solver, event)
     form.run()
     search = fun.calls
     u_star = form.getResult().getStandardSpaceDesignPoint()

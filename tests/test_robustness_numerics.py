@@ -9,7 +9,8 @@
   ``max_lost_contact_s`` below it the run is refused, above it accepted.
 * Inputs at the extreme tails: every corner of the ±4σ input box tried (the inputs'
   own truncation, so the support of the input law) runs, with finite stresses, peaks
-  within a factor 3 of the nominal case's and the all-+4σ corner above it.
+  within a factor 2.5 of the nominal case's, the all-+4σ corner above it and the
+  all-−4σ corner below.
 * A dataset generated from a design holding a faulty case lists that case among its
   failures (with the reason) and not among its cases.
 
@@ -21,6 +22,7 @@ never leave ±4σ (``tests/highfidelity/test_design.py::test_truncation_respecte
 from __future__ import annotations
 
 import itertools
+import math
 import json
 
 import numpy as np
@@ -102,9 +104,13 @@ def test_wheel_losing_contact_is_detected(passenger_flight):
 
 # ------------------------------------------------------------ extreme tails -----
 #: A corner's largest peak over the nominal case's, at most: the +4σ car-body mass raises
-#: the wheel load by under 1.8×, +4σ speed adds dynamic increment; measured 1.6×
-#: (passenger) and 2.6× (freight) at the all-+4σ corner.  More is a numerical fault.
-CORNER_PEAK_FACTOR = 3.0
+#: the wheel load by under 1.8×, +4σ speed adds dynamic increment; measured at the
+#: all-+4σ corner 1.57× (passenger) and 1.73× (freight) with solver 0.1, 1.26× and 1.57×
+#: with issue 11's profile contact.  More is a numerical fault.
+CORNER_PEAK_FACTOR = 2.5
+#: Distance the leading wheels run in the corner cases (from x = −1 m): past the point
+#: rail's transition at every corner speed.
+CORNER_RUN_M = 3.0
 
 
 @pytest.mark.parametrize("vehicle", ["passenger", "freight"])
@@ -112,20 +118,26 @@ def test_corners_of_the_input_box(vehicle):
     """All −4σ, all +4σ and 4 seeded mixed corners of the 7-D ±4σ box — the support of
     the input law, so every one must run: each gives finite stresses, a rail-bottom
     peak not below the section's minimum, a largest peak under CORNER_PEAK_FACTOR × the
-    nominal case's, and the heavier, faster all-+4σ corner stresses the rail more than
-    the nominal case does."""
+    nominal case's, the heavier, faster all-+4σ corner stresses the rail more than the
+    nominal case does and the lighter, slower all-−4σ corner less.  Each run covers the
+    leading wheels' way from x = −1 m past the point rail's transition at its speed."""
     rng = np.random.default_rng(4)
     corners = [(-1,) * 7, (1,) * 7] + [tuple(int(v) for v in rng.choice([-1, 1], 7)) for _ in range(4)]
-    settings = _json(_settings())
-    nominal = run_case({"case_id": 100, **nominal_inputs(vehicle)}, vehicle, TURNOUT_JSON, settings)
+
+    def window(case):  # the leading wheels run from x = −1 m to past x = 2 m, at any speed
+        return _json(_settings(duration_s=math.ceil(100 * CORNER_RUN_M / (case["speed_kmh"] / 3.6)) / 100,
+                               history_length_m=2.0))
+
+    nom = {"case_id": 100, **nominal_inputs(vehicle)}
+    nominal = run_case(nom, vehicle, TURNOUT_JSON, window(nom))
     assert nominal["status"] == "ok", nominal.get("reason")
     p0 = float(np.max(nominal["peak_stress_mpa"]))
-    assert p0 > 10.0  # the window reaches the point rail
+    assert p0 > 20.0  # the window covers the load transfer onto the point rail
     peaks = {}
     for k, signs in enumerate(corners):
         case = {"case_id": k, **_corner(vehicle, signs)}
         Case.from_mapping(case, vehicle=vehicle)  # inside the admissible ranges
-        res = run_case(case, vehicle, TURNOUT_JSON, settings)
+        res = run_case(case, vehicle, TURNOUT_JSON, window(case))
         assert res["status"] == "ok", (signs, res.get("reason"))
         peak, low = np.asarray(res["peak_stress_mpa"]), np.asarray(res["min_stress_mpa"])
         assert np.all(np.isfinite(peak)) and np.all(np.isfinite(low)), signs
@@ -134,7 +146,7 @@ def test_corners_of_the_input_box(vehicle):
             (signs, peak.max(), low.min(), p0)
         assert all(np.all(np.isfinite(c)) for cc in res["cycles_ranges_mpa"] for c in cc)
         peaks[signs] = float(peak.max())
-    assert peaks[(1,) * 7] > p0, (peaks, p0)
+    assert peaks[(1,) * 7] > p0 > peaks[(-1,) * 7], (peaks, p0)
 
 
 # -------------------------------------------- a faulty case in a generated dataset --

@@ -12,14 +12,22 @@ Estimators:
 * :func:`form` — the design point u* (most probable failure point) by the improved
   Hasofer–Lind–Rackwitz–Fiessler iteration with a merit-function line search, gradients
   by forward differences evaluated as one batch.  β = ‖u*‖, p_FORM = Φ(−β).
-* :func:`importance_sampling` — samples from N(u*, I) (the standard normal shifted to the
-  design point) and reweights by φ(u)/φ(u − u*) = exp(−u·u* + ‖u*‖²/2).  Unbiased for any
-  u*; efficient when the failure domain has one dominant design point (check: the
-  answer should not depend much on small changes of u*).  Interval: normal
-  approximation with the sample variance of the weighted indicator.
+* :func:`multi_start_form` — every distinct design point HL-RF reaches from the origin,
+  the axes, (d ≤ 4) the pair diagonals and seeded random directions, all iterated
+  together.
+* :func:`mixture_importance_sampling` (what :func:`importance_sampling` does without a
+  given design point) — samples from a defensive mixture α φ(u) + (1 − α) Σ w_k φ(u − u*_k)
+  over all design points found, w_k ∝ Φ(−β_k), weights φ/h ≤ 1/α; failing samples that
+  no design point explains trigger a new search, and a warning when they stay
+  unexplained.  :func:`importance_sampling` with ``design_point`` samples N(u*, I) around
+  that one point (reweighted by exp(−u·u* + ‖u*‖²/2)): unbiased, but with several design
+  points (a series system) its estimate and interval are far too low.  Interval:
+  normal approximation with the sample variance of the weighted indicator.
 * :func:`subset_simulation` — Au & Beck's subset simulation with conditional sampling
   in standard normal space (Papaioannou et al. 2015); no design point needed, robust
-  to several failure regions; CoV from Au & Beck's chain-correlation formula.
+  to several failure regions; CoV from Au & Beck's chain-correlation factors γ and the
+  correlation of chains grown from the same chain of the level before; lognormal
+  interval with the estimate as its mean.
 
 References
 ----------

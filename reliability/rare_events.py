@@ -478,6 +478,11 @@ def mixture_importance_sampling(
         pts = [np.asarray(p, dtype=np.float64).reshape(d) for p in design_points]
     far = float(stats.chi.ppf(0.999, d))
     warnings: list[str] = []
+    if not pts:
+        n_eval += 1
+        if _eval(g, np.zeros((1, d)))[0] > 0:  # (g(0) ≤ 0: Pf > 1/2, φ itself is right)
+            warnings.append("no design point found: sampled the input law itself (crude "
+                            "Monte Carlo), which resolves only Pf ≳ 10/n")
     for round_ in range(n_refine + 1):
         kept, dropped = pts[:kmax], pts[kmax:]
         res, uncovered, ev = _mixture_is_pass(g, d, n, rng, kept, alpha, bs, conf, far)

@@ -228,3 +228,14 @@ def test_subset_cov_includes_chain_correlation():
     spread = np.sqrt(np.mean((np.array([r.pf for r in runs]) / PF_LINEAR_45 - 1) ** 2))
     assert np.median(covs) > iid
     assert abs(covs.mean() / spread - 1) < 0.25
+
+
+def test_mixture_is_without_design_points_says_it_is_crude_mc():
+    """A limit state FORM cannot descend (flat except a step: zero gradient everywhere)
+    leaves no design point: IS samples φ itself, which is crude MC — exact Pf
+    P(U1 > 1) = Φ(−1) is in its interval — and says so in its warnings."""
+    def g(u):
+        return np.where(u[:, 0] > 1.0, -1.0, 1.0)
+    r = mixture_importance_sampling(g, 2, 20_000, seed=2)
+    assert r.design_points == () and "no design point found" in r.warnings[0]
+    assert r.ci_low <= stats.norm.cdf(-1.0) <= r.ci_high

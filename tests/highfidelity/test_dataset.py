@@ -211,9 +211,9 @@ def test_shipped_datasets_and_models_carry_a_valid_digest():
 
     from surrogate.model_io import load_model
 
-    root = Path(__file__).resolve().parents[2] / "datasets"
-    manifests = sorted(root.glob("*/*/manifest.json"))
-    models = sorted((root / "models").glob("*/model.json"))
+    repo = Path(__file__).resolve().parents[2]
+    manifests = sorted((repo / "datasets").glob("*/*/manifest.json"))
+    models = sorted((repo / "surrogate" / "models").glob("*/model.json"))
     assert manifests and models
     for p in manifests:
         load_dataset(p.parent)

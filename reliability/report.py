@@ -67,8 +67,10 @@ DEFAULT_SAMPLES = 1_000_000
 #: surrogate samples behind the box plots of the peak stress along the rail
 BOX_SAMPLES = 20_000
 #: Target of the report's table P(life < target) by method (years): between the lives of
-#: the 99.99 % and the 99 % curve for the default traffic, so one level is rare.
-REPORT_TARGET_YEARS = 5.0
+#: the 99.99 % and the 99 % curve for the default traffic, so one level is rare (solver
+#: 0.2.0's models: P ≈ 0.15 / 4e-3 / 2e-8 at 99.99 / 99.9 / 99 %; it was 5 years with
+#: solver 0.1.0's shorter lives).
+REPORT_TARGET_YEARS = 15.0
 #: Sobol' base samples: n (d + 2) = 9 n surrogate evaluations per vehicle
 SOBOL_BASE_SAMPLES = 4096
 #: the level whose critical section the sensitivity analysis looks at (the result is the

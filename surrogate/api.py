@@ -14,10 +14,13 @@ import numpy as np
 
 __all__ = ["predict_stress", "PREDICT_COLUMNS"]
 
-#: Columns after the case number and the 7 inputs (``_low``/``_high``: the ensemble
-#: members' min–max, as in ``frog predict --json``).
+#: Columns after the case number and the 7 inputs, as in ``frog predict --json``:
+#: ``_low``/``_high`` the calibrated predictive interval (NaN for an uncalibrated model),
+#: ``_members_min``/``_members_max`` the ensemble members' min–max.
 PREDICT_COLUMNS = ("section_m", "peak_stress_mpa", "peak_stress_low_mpa", "peak_stress_high_mpa",
+                   "peak_stress_members_min_mpa", "peak_stress_members_max_mpa",
                    "equivalent_stress_mpa", "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
+                   "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
                    "out_of_training_range")
 
 _MODELS: dict = {}
@@ -92,8 +95,7 @@ def predict_stress(vehicle: str = "passenger", *, model_dir: str | Path | None =
 
     x = _cases(vehicle, inputs)
     model = _model(vehicle, model_dir)
-    mean = model.predict(x, warn=False)
-    mem = model.predict_members(x, warn=False)
+    iv = model.predict_interval(x, warn=False)
     lo_x, hi_x = model.training_range
     outside = ~np.all((x >= lo_x) & (x <= hi_x), axis=1)
     n, m = x.shape[0], model.sections_m.size
@@ -102,9 +104,12 @@ def predict_stress(vehicle: str = "passenger", *, model_dir: str | Path | None =
         cols[name] = np.repeat(x[:, j], m)
     cols["section_m"] = np.tile(model.sections_m, n)
     for key in ("peak_stress_mpa", "equivalent_stress_mpa"):
-        base = key[: -len("_mpa")]
-        cols[key] = np.asarray(mean[key], dtype=np.float64).ravel()
-        cols[f"{base}_low_mpa"] = np.asarray(mem[key], dtype=np.float64).min(axis=0).ravel()
-        cols[f"{base}_high_mpa"] = np.asarray(mem[key], dtype=np.float64).max(axis=0).ravel()
+        base, d = key[: -len("_mpa")], iv[key]
+        cols[key] = np.asarray(d["mean"], dtype=np.float64).ravel()
+        for name, arr in (("low", d["low"]), ("high", d["high"])):
+            cols[f"{base}_{name}_mpa"] = (np.full(n * m, np.nan) if arr is None
+                                          else np.asarray(arr, dtype=np.float64).ravel())
+        cols[f"{base}_members_min_mpa"] = np.asarray(d["members_low"], dtype=np.float64).ravel()
+        cols[f"{base}_members_max_mpa"] = np.asarray(d["members_high"], dtype=np.float64).ravel()
     cols["out_of_training_range"] = np.repeat(outside, m)
     return pd.DataFrame(cols)

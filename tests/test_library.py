@@ -148,6 +148,8 @@ def test_predict_stress_sweeps_and_matches_frog_predict(capsys):
     one = df[df.case == 1]
     np.testing.assert_allclose(one.peak_stress_mpa, out["peak_stress_mpa"], atol=5e-4)
     np.testing.assert_allclose(one.peak_stress_low_mpa, out["peak_stress_low_mpa"], atol=5e-4)
+    np.testing.assert_allclose(one.peak_stress_members_min_mpa, out["peak_stress_members_min_mpa"],
+                               atol=5e-4)
     np.testing.assert_allclose(one.equivalent_stress_high_mpa, out["equivalent_stress_high_mpa"], atol=5e-4)
     assert (one.speed_kmh == 130).all() and not one.out_of_training_range.any()
     with pytest.raises(ParameterError, match=r"speed_kmh.*range"):

@@ -413,9 +413,15 @@ SOLVER_RANGES = {
 
 
 def test_solver_ranges_cover_every_setting():
-    from highfidelity.simulate import SolverSettings
+    """Every numeric setting has its range here; the one word-valued setting,
+    contact_model, is refused with the allowed names."""
+    from highfidelity.params import ParameterError
+    from highfidelity.simulate import CONTACT_MODELS, SolverSettings
 
-    assert set(SOLVER_RANGES) == {f.name for f in dataclasses.fields(SolverSettings)}
+    assert set(SOLVER_RANGES) == {f.name for f in dataclasses.fields(SolverSettings)} - {"contact_model"}
+    with pytest.raises(ParameterError, match="settings.contact_model: 'profil' is not one of") as exc:
+        SolverSettings(contact_model="profil")
+    assert all(m in str(exc.value) for m in CONTACT_MODELS) and "\n" not in str(exc.value)
 
 
 @HYP

@@ -85,7 +85,7 @@ def test_uncalibrated_model_serves_with_the_interval_unavailable(tmp_path):
     d = res["levels"]["99"]
     assert d["predictive_interval_life_years"] is None
     assert d["surrogate_interval_life_years"]["p50"][0] <= d["surrogate_interval_life_years"]["p50"][1]
-    assert np.isfinite(d["life_years"]["p50"])
+    assert np.isfinite(d["life_years_quantiles"]["p50"])
 
 
 @pytest.mark.parametrize("cycles", ["peak", "rainflow"])

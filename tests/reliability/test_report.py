@@ -32,7 +32,7 @@ from highfidelity.inputs import INPUT_NAMES
 from highfidelity.simulate import SolverSettings
 from reliability.distributions import InputDistribution
 from reliability.life import life_query
-from reliability.report import build_report, resolve_pointer
+from reliability.report import REPORT_TARGET_YEARS, build_report, resolve_pointer
 from reliability.validate import compare, spot_check_cases, summarize
 
 SECTIONS = np.round(np.arange(0.0, 6.0 + 1e-9, 0.15), 6)  # the solver's history sections
@@ -90,7 +90,7 @@ def field_dataset(vehicle: str, cases, directory: Path):
     rows = [{"case_id": int(c), **dict(zip(INPUT_NAMES, map(float, xi))), "peak_stress_mpa": p.tolist(),
              "min_stress_mpa": [0.0] * SECTIONS.size,
              "cycles_ranges_mpa": [[float(v)] for v in p], "cycles_means_mpa": [[float(v) / 2] for v in p],
-             "cycles_counts": [[0.5]] * SECTIONS.size, "wall_s": 0.0}
+             "cycles_counts": [[0.5]] * SECTIONS.size, "max_wheel_flight_ms": 0.0, "peak_wheel_load_factor": 1.0, "transfer_start_x_m": 0.9, "wall_s": 0.0}
             for c, xi, p in zip(cases["case_id"], x, peak)]
     write_dataset(directory, rows, [], {"vehicle": {"name": vehicle}, "solver_version": "analytic field",
                                         "sections_m": SECTIONS.tolist()})
@@ -235,7 +235,7 @@ def test_p_fail_by_method_table(report):
     root, _ = report
     doc = json.loads((root / "out" / "report.json").read_text())
     t = doc["mix"]["p_fail_by_method"]
-    assert t["target_years"] == 5.0 and t["mc_samples"] == FAST["samples"]
+    assert t["target_years"] == REPORT_TARGET_YEARS and t["mc_samples"] == FAST["samples"]
     page = (root / "out" / "report.html").read_text()
     assert "by method</h3>" in page
     for lv, row in t["levels"].items():

@@ -16,7 +16,7 @@ import torch
 from surrogate.model_io import load_model
 from surrogate.network import EnsembleForward, build_mlp
 
-MODELS = Path(__file__).resolve().parents[2] / "datasets" / "models"
+MODELS = Path(__file__).resolve().parents[2] / "surrogate" / "models"
 #: The issue's bar: max |serving − torch| ≤ 1e-5 of the output scale.
 PARITY = 1e-5
 

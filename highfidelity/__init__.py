@@ -1,11 +1,13 @@
 """High-fidelity vehicle–turnout coupled dynamics of a movable-point frog (numba).
 
 Pipeline, one module each: parameters (:mod:`.params`, :mod:`.inputs`, :mod:`.case`) →
-geometry (:mod:`.sections`, :mod:`.point_rail`) → FE track (:mod:`.beam`,
-:mod:`.turnout`, :mod:`.track`) + multibody vehicle (:mod:`.vehicle`) → contact
-(:mod:`.contact`, :mod:`.contact_geometry`) → integrator (:mod:`.integrator`) → stress
-recovery (:mod:`.stress`, :mod:`.rainflow`) → runner (:mod:`.simulate`) → `Passage`
-(:mod:`.passage`).  Importing the package does no work.
+geometry (:mod:`.sections`, :mod:`.point_rail`, :mod:`.profiles`) → FE track
+(:mod:`.beam`, :mod:`.turnout`, :mod:`.track`) + multibody vehicle (:mod:`.vehicle`) →
+contact (:mod:`.contact`; the profile tables :mod:`.contact_geometry`, the conical-tread
+model :mod:`.contact_cone`) → integrator (:mod:`.integrator`) → stress recovery
+(:mod:`.stress`, :mod:`.rainflow`) → runner (:mod:`.simulate`) → `Passage`
+(:mod:`.passage`); :mod:`.frog_geometry` shows the contact geometry without dynamics.
+Importing the package does no work.
 """
 #: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
 #: projects named ``surrogate`` and ``reliability``).

@@ -268,10 +268,15 @@ def test_life_table_next_to_report_json_holds_its_numbers(report):
     for v in ("passenger", "freight"):
         rows = stress[stress.vehicle == v]
         np.testing.assert_allclose(rows.section_m, doc["vehicles"][v]["stress_distribution"]["sections_m"])
-        assert (rows.peak_stress_low_mpa <= rows.peak_stress_mpa + 1e-3).all()
-        assert (rows.peak_stress_mpa <= rows.peak_stress_high_mpa + 1e-3).all()
+        assert (rows.peak_stress_members_min_mpa <= rows.peak_stress_mpa + 1e-3).all()
+        assert (rows.peak_stress_mpa <= rows.peak_stress_members_max_mpa + 1e-3).all()
+        # the fixture's models are uncalibrated: no calibrated interval in the table
+        assert rows.peak_stress_low_mpa.isna().all() and rows.peak_stress_high_mpa.isna().all()
     table = pd.read_csv(out / "life.csv")
-    assert list(table.columns) == [c for c in LIFE_COLUMNS if not c.startswith(("target", "p_fail"))]
+    # the report asks P(life < REPORT_TARGET_YEARS) of the mix, so the target columns are there
+    assert list(table.columns) == list(LIFE_COLUMNS)
+    mix_rows = table[table.vehicle == "mix"]
+    assert (mix_rows.target_years == REPORT_TARGET_YEARS).all() and mix_rows.p_fail_target.notna().all()
     n_sec = len(doc["vehicles"]["freight"]["stress_distribution"]["sections_m"])
     assert len(table) == 3 * 3 * n_sec  # passenger, freight, mix × 3 levels × sections
     for who, blocks in [(v, doc["vehicles"][v]["life"]) for v in ("passenger", "freight")] + [

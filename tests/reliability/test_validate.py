@@ -198,7 +198,7 @@ def test_cli_shipped_surrogate_passes_and_a_shifted_copy_fails(runs, capsys, tmp
     sc = m.scaling
     wrong = SurrogateModel(m.members, m.net_config,
                            Scaling(sc.x_mean, sc.x_scale, 1.05 * sc.y_mean, 1.05 * sc.y_scale),
-                           dict(m.metadata))
+                           dict(m.metadata), student=m.student)
     x = np.array([[nominal_inputs("freight")[n] for n in INPUT_NAMES]])
     assert math.isclose(float(wrong.predict(x)["peak_stress_mpa"].max()),
                         1.05 * float(m.predict(x)["peak_stress_mpa"].max()), rel_tol=1e-5)

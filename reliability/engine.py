@@ -498,9 +498,12 @@ def _hist_sum10(hist: np.ndarray, qmax: np.ndarray) -> np.ndarray:
     """Σ 10^q per row from the histogram: bin centres (relative error ≤ 0.115 % for a
     0.001-decade bin), overflow at the exact maximum, underflow (< 1e-10) as 0."""
     n_bins = hist.shape[1] - 2
-    centres = HIST_Q_LO + HIST_BIN_WIDTH * (np.arange(n_bins) + 0.5)
+    # only the occupied bins (a few thousand of the 50,000): empty ones add exactly 0, and
+    # converting the whole table to float64 was most of a default query's engine time
+    occupied = np.flatnonzero(hist[:, 1:-1].any(axis=0))
+    centres = HIST_Q_LO + HIST_BIN_WIDTH * (occupied + 0.5)
     with np.errstate(over="ignore"):
-        tot = hist[:, 1:-1].astype(np.float64) @ np.power(10.0, centres)
+        tot = hist[:, 1 + occupied].astype(np.float64) @ np.power(10.0, centres)
         tot += hist[:, -1] * np.power(10.0, np.where(np.isfinite(qmax), qmax, 0.0))
     return tot
 

@@ -295,7 +295,7 @@ def _cmd_geometry(args) -> int:
 
     turnout = load_turnout(args.turnout)
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{args.vehicle}"
-    result = frog_geometry(args.vehicle, turnout)
+    result = {"format": json_format("geometry"), **frog_geometry(args.vehicle, turnout)}
     out_dir.mkdir(parents=True, exist_ok=True)
     from .plots import plot_geometry
 

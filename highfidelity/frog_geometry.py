@@ -29,10 +29,7 @@ from .track import build_track
 from .turnout import Turnout
 from .vehicle import vehicle_by_name
 
-__all__ = ["frog_geometry", "equivalent_conicity", "SLOPE_BASE_M", "GEOMETRY_FORMAT"]
-
-#: ``format`` of the JSON of ``frog geometry``.
-GEOMETRY_FORMAT = "frog-fatigue/geometry/1"
+__all__ = ["frog_geometry", "equivalent_conicity", "SLOPE_BASE_M"]
 
 #: Base over which a slope change is measured (a corner in the path spreads over it).
 SLOPE_BASE_M = 0.05
@@ -86,11 +83,10 @@ def frog_geometry(vehicle: str, turnout: Turnout | None = None) -> dict:
     r_left = cg.table_value("plain", "radius_m", np.zeros(ys.shape), ys)
     dr = r_right - r_left
     return {
-        "format": GEOMETRY_FORMAT,
         "vehicle": vehicle,
         "wheel_profile": cg.wheel.name,
         "x_m": x.tolist(),
-        "top_width_mm": [round(float(geom.top_width_at(max(v, 0.0))) * 1e3, 3) for v in x],
+        "top_width_mm": (geom.top_width_at(np.maximum(x, 0.0)) * 1e3).round(3).tolist(),
         "wheel_path_mm": (z * 1e3).round(4).tolist(),
         "wheel_path_minus3mm_mm": (paths[-0.003][2] * 1e3).round(4).tolist(),
         "wheel_path_plus3mm_mm": (paths[0.003][2] * 1e3).round(4).tolist(),

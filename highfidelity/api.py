@@ -82,7 +82,7 @@ def simulate_passage(vehicle: str = "passenger", *, turnout=None, settings=None,
         The run became unstable or a wheel left every rail too long (never data).
     """
     from .case import Case
-    from .cli import load_turnout
+    from .turnout import load_turnout
     from .simulate import simulate
 
     case = Case.nominal(vehicle, **inputs)  # validates names and ranges first

@@ -17,7 +17,6 @@ truncated, corrupted or do not match the manifest, with a one-line message.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .digest import check_digest, with_digest
+from .checksums import check_digest, sha256_file, with_digest
 from .inputs import INPUT_NAMES
 from .params import ParameterError, atomic_open, atomic_write_text  # re-exported
 
@@ -36,14 +35,6 @@ DATASET_FORMAT = "frog-fatigue/dataset/1"
 CASES_FILE = "cases.parquet"
 FAILURES_FILE = "failures.parquet"
 MANIFEST_FILE = "manifest.json"
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 @dataclass(frozen=True)

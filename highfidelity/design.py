@@ -39,7 +39,6 @@ Technometrics 21(2).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import math
@@ -55,7 +54,7 @@ log = logging.getLogger(__name__)
 
 __all__ = [
     "DESIGN_FORMAT", "DESIGN_METHODS", "make_design", "design_coverage", "design_bounds",
-    "save_design", "load_design", "add_design_command",
+    "save_design", "load_design",
 ]
 
 DESIGN_FORMAT = "frog-fatigue/design/1"
@@ -324,55 +323,3 @@ def _validate_table(df, meta: dict, *, where: str) -> None:
             raise ParameterError(f"{where}: {name} = {col[i]:g} in case {int(ids[i])} is outside the "
                                  f"design range [{lo:g}, {hi:g}] (mean ± {sigma:g} sd for {vehicle})")
     _check_physical(df, where)
-
-
-# -------------------------------------------------------------------------------- CLI --
-def _cmd_design(args) -> int:
-    df = make_design(args.vehicle, args.n, method=args.method, seed=args.seed, sigma=args.sigma,
-                     spread=args.spread, include_nominal=not args.no_nominal)
-    path = save_design(df, args.out)
-    meta = df.attrs["design"]
-    cov = design_coverage(df, args.vehicle)
-    if args.json:
-        from .cli import print_json
-
-        from .cli import json_format
-
-        print_json({"format": json_format("design"), "out": str(path),
-                    "design": {k: v for k, v in meta.items() if k != "coverage"},
-                    "coverage": cov})
-        return 0
-    print(f"design: {cov['n_cases']} {args.vehicle} cases ({args.method}, seed {args.seed}, "
-          f"{'nominal case 0 + ' if meta['include_nominal'] else ''}{args.n} points, "
-          f"truncated at ±{meta['sigma']:g} sd, spread {meta['spread']:g}) → {path}")
-    print(f"  cases with any input beyond ±2 sd: {cov['any_beyond_2sigma']}, beyond ±3 sd: "
-          f"{cov['any_beyond_3sigma']}; largest 7-D distance {cov['max_radius_sigma']:.2f} sd")
-    print(f"  {'input':40s} {'min sd':>7s} {'max sd':>7s} {'>2sd':>5s} {'>3sd':>5s}")
-    for name, c in cov["inputs"].items():
-        print(f"  {name:40s} {c['min_sigma']:7.2f} {c['max_sigma']:7.2f} "
-              f"{c['beyond_2sigma']:5d} {c['beyond_3sigma']:5d}")
-    return 0
-
-
-def add_design_command(subparsers) -> argparse.ArgumentParser:
-    """Register ``frog design`` on ``frog``'s subparsers; the handler returns an exit code."""
-    p = subparsers.add_parser(
-        "design", help="a space-filling design of cases over the 7 random inputs (Parquet)",
-        description="Scrambled Sobol' or Latin-hypercube points mapped through the truncated "
-                    "normal quantiles of each input (mean = nominal, sd = CoV x mean).")
-    p.add_argument("--vehicle", required=True, help="passenger or freight")
-    p.add_argument("--n", type=int, default=512,
-                   help="number of space-filling points (default 512; a power of two for sobol)")
-    p.add_argument("--method", default="sobol", help="sobol (default) or lhs")
-    p.add_argument("--seed", type=int, required=True, help="seed of the point set (reproducible)")
-    p.add_argument("--sigma", type=float, default=TRUNCATION_SIGMA,
-                   help=f"truncation in standard deviations (default {TRUNCATION_SIGMA:g}, the inputs' own)")
-    p.add_argument("--spread", type=float, default=1.0,
-                   help="sd of the design normal / sd of the input (default 1: distributed like "
-                        "the inputs; e.g. 1.5 puts more points beyond 2 and 3 sd)")
-    p.add_argument("--no-nominal", action="store_true",
-                   help="do not prepend the nominal case as case 0")
-    p.add_argument("--out", required=True, metavar="FILE", help="design file to write (Parquet)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(handler=_cmd_design)
-    return p

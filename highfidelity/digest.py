@@ -1,4 +1,5 @@
-"""A content digest for the metadata files of datasets and models.
+"""``python -m highfidelity.digest``: add the content digest to, or restamp the solver digest
+of, a dataset or model on disk (the digests themselves: :mod:`highfidelity.checksums`).
 
 ``manifest.json`` (a dataset) and ``model.json`` (a surrogate) already carry the SHA-256
 of their data files (the Parquet tables; the safetensors weights), and the loaders check
@@ -38,51 +39,17 @@ current one, and first verifies every data file and metadata digest as :func:`up
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from pathlib import Path
-from typing import Any, Mapping
 
 from .params import ParameterError, atomic_write_text
 
 __all__ = ["DIGEST_KEY", "SOLVER_DIGEST_KEY", "content_digest", "with_digest", "check_digest", "upgrade",
            "restamp", "main"]
 
-DIGEST_KEY = "content_sha256"
-#: How to add the digest to a dataset or model written before it existed.
-UPGRADE_COMMAND = "python -m highfidelity.digest"
-#: The key that records the solver's source digest in datasets, runs and models.
-SOLVER_DIGEST_KEY = "solver_source_sha256"
-
-
-def content_digest(meta: Mapping[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of ``meta`` without :data:`DIGEST_KEY`."""
-    body = {k: v for k, v in meta.items() if k != DIGEST_KEY}
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
-                      allow_nan=False)
-    return hashlib.sha256(text.encode("ascii")).hexdigest()
-
-
-def with_digest(meta: Mapping[str, Any]) -> dict[str, Any]:
-    """``meta`` with its :data:`DIGEST_KEY` set (what the writers write)."""
-    out = {k: v for k, v in meta.items() if k != DIGEST_KEY}
-    out[DIGEST_KEY] = content_digest(out)
-    return out
-
-
-def check_digest(meta: Mapping[str, Any], what: str, file_name: str) -> None:
-    """Refuse (one-line :class:`ParameterError`) metadata without a digest or whose
-    content does not match it.  ``what`` names the artifact (``"model DIR"``)."""
-    got = meta.get(DIGEST_KEY)
-    if got is None:
-        raise ParameterError(f"{what}: {file_name} carries no {DIGEST_KEY} (written before "
-                             f"the metadata digest): add it once with `{UPGRADE_COMMAND} "
-                             f"{what.split(' ', 1)[-1]}`")
-    if got != content_digest(meta):
-        raise ParameterError(f"{what}: {file_name} does not match its {DIGEST_KEY} "
-                             "(edited or corrupted metadata)")
-
+from .checksums import (DIGEST_KEY, SOLVER_DIGEST_KEY, UPGRADE_COMMAND, check_digest,
+                        content_digest, sha256_file, with_digest)
 
 def upgrade(directory: str | Path) -> str:
     """Add the digest to the dataset or model in ``directory`` (see the module notes);
@@ -100,7 +67,7 @@ def upgrade(directory: str | Path) -> str:
 def _verified(d: Path) -> tuple[Path, str, dict]:
     """The metadata file of the dataset or model in ``d``, its name for messages and its
     content, after checking its data files against the checksums it holds."""
-    from .dataset import CASES_FILE, FAILURES_FILE, MANIFEST_FILE, sha256_file
+    from .dataset import CASES_FILE, FAILURES_FILE, MANIFEST_FILE
 
     if (d / MANIFEST_FILE).is_file():
         meta_path, what = d / MANIFEST_FILE, f"dataset {d}"

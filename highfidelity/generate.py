@@ -33,7 +33,6 @@ The library logs; only the optional tqdm progress bar (stderr) is drawn here.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import hashlib
@@ -57,7 +56,7 @@ from .params import ParameterError, check_number, did_you_mean, read_toml
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_design", "run_case", "add_generate_command", "load_settings",
+__all__ = ["run_design", "run_case", "load_settings",
            "PARTS_DIR", "RUN_FILE", "TASK_RETRIES"]
 
 PARTS_DIR = "parts"
@@ -615,65 +614,3 @@ def _compute(client, todo, task_args: tuple, parts: Path, ok: dict, failed: dict
     finally:
         bar.close()
     return walls
-
-
-# ============================================================================== CLI ==
-def _cmd_generate(args) -> int:
-    from .cli import load_turnout, print_json
-
-    # dask's own INFO lines (cluster start/stop) would drown ours under `frog -v`
-    dist = logging.getLogger("distributed")
-    dist.setLevel(max(logging.WARNING, dist.getEffectiveLevel()))
-    settings = load_settings(args.settings)
-    turnout = load_turnout(args.turnout)
-    from .cli import show_progress
-
-    progress = show_progress(args) and not args.no_progress
-    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
-        else shlex.join(sys.argv)
-    summary = run_design(args.design, args.out, scheduler=args.scheduler, workers=args.workers,
-                         settings=settings, turnout=turnout, progress=progress,
-                         retry_failed=args.retry_failed, cycle_floor_mpa=args.cycle_floor_mpa,
-                         command=command)
-    if args.json:
-        from .cli import json_format
-
-        print_json({"format": json_format("generate"), **summary})
-    else:
-        print(f"generate: {summary['n_design']} cases of {summary['vehicle']} in {summary['design']}: "
-              f"{summary['n_ok']} ok, {summary['n_failed']} failed, {summary['n_skipped']} were already done, "
-              f"{summary['n_computed']} computed now"
-              + (f" ({summary['cases_per_minute']:.1f} cases/min on {summary['cluster']})"
-                 if summary["cases_per_minute"] else ""))
-        for e in summary["errors"]:
-            print(f"  case {e['case_id']}: no result: {e['reason']}")
-        if summary["complete"]:
-            print(f"  dataset: {summary['dataset']}")
-        else:
-            print(f"  {summary['n_missing']} case(s) without a result; rerun the same command to compute them")
-    return 0 if summary["complete"] else 1
-
-
-def add_generate_command(subparsers) -> argparse.ArgumentParser:
-    """Register ``frog generate`` on ``frog``'s subparsers; the handler returns an exit code."""
-    p = subparsers.add_parser(
-        "generate", help="run the solver over a design on Dask and write the dataset",
-        description="Runs every case of the design that has no result in --out yet (rerun the "
-                    "same command to resume after a crash), then writes the dataset there.")
-    p.add_argument("--design", required=True, metavar="FILE", help="design file (frog design)")
-    p.add_argument("--out", required=True, metavar="DIR", help="run and dataset directory")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
-    p.add_argument("--workers", type=int, default=None, metavar="K",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--settings", default=None, metavar="FILE",
-                   help="solver settings (TOML, keys of SolverSettings; default: production values)")
-    p.add_argument("--turnout", default=None, metavar="FILE",
-                   help="turnout parameters (TOML); keys not given keep the defaults")
-    p.add_argument("--retry-failed", action="store_true", help="run cases recorded as failed again")
-    p.add_argument("--cycle-floor-mpa", type=float, default=0.0, metavar="MPA",
-                   help="drop rainflow cycles with a smaller range, MPa (default 0: keep all)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar (as --quiet)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(handler=_cmd_generate)
-    return p

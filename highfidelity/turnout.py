@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 from .params import ParameterError, Params, check_number, param
 
-__all__ = ["Turnout", "RAIL_NAMES"]
+__all__ = ["Turnout", "RAIL_NAMES", "load_turnout"]
 
 #: Rail names of the track model, in DOF order at a station.
 RAIL_NAMES = ("plain", "wing", "point", "wing_far")
@@ -214,3 +214,9 @@ class Turnout(Params):
                 f"{name}: lateral positions must satisfy y_wing_far_m < y_point_m < y_wing_m "
                 f"(got {self.y_wing_far_m:g}, {self.y_point_m:g}, {self.y_wing_m:g})"
             )
+
+
+def load_turnout(path: str | None) -> Turnout:
+    """The default turnout, or the one of the TOML file ``path`` (keys not given keep the
+    defaults) — what ``--turnout FILE`` and ``simulate_passage(turnout=...)`` mean."""
+    return Turnout.default() if path is None else Turnout.from_toml(path, base=Turnout.default())

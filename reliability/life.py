@@ -34,7 +34,7 @@ import numpy as np
 from highfidelity.params import ParameterError, check_number, did_you_mean
 from highfidelity.vehicle import VEHICLE_NAMES
 
-from surrogate.cli import default_model_dir
+from surrogate.shipped import default_model_dir
 
 from .distributions import InputDistribution
 from .engine import run_life_analysis

@@ -27,7 +27,6 @@ matrices use child seeds spawned from it.
 """
 from __future__ import annotations
 
-import argparse
 import base64
 import dataclasses
 import html
@@ -51,7 +50,7 @@ from .sn import LifeSettings
 
 log = logging.getLogger(__name__)
 
-__all__ = ["REPORT_FORMAT", "build_report", "render_html", "resolve_pointer", "add_report_command",
+__all__ = ["REPORT_FORMAT", "build_report", "render_html", "resolve_pointer", 
            "DEFAULT_SAMPLES", "BOX_SAMPLES", "SOBOL_BASE_SAMPLES"]
 
 REPORT_FORMAT = "frog-fatigue/report/2"  # 2: histogram counts once, no rail quantiles
@@ -585,7 +584,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     from .tables import life_table
 
     from highfidelity.case import Case
-    from surrogate.cli import predict_summary, stress_table
+    from surrogate.prediction import predict_summary, stress_table
 
     table = pd.concat([life_table(r, vehicle=k, members=r.meta.get("member_results", ()))
                        for k, r in life_results.items()], ignore_index=True)
@@ -997,75 +996,3 @@ def render_html(report: Mapping[str, Any], out: str | Path) -> str:
       "the <code>data-key</code> of the number); the figures are in <code>figures/</code>.</p>")
     w("</main></body></html>\n")
     return pg.html()
-
-
-# =============================================================================== CLI ==
-def _cmd_report(args) -> int:
-    import shlex
-
-    from highfidelity.cli import print_json
-
-    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
-        else "frog report"
-    from highfidelity.cli import progress_bar
-
-    # one step per stage: each vehicle's passage and life query, the mix, the page
-    bar = progress_bar(args, total=2 * len(VEHICLE_NAMES) + 2, desc="report", unit="step")
-
-    stages: list[str] = []
-
-    def progress(text: str) -> None:
-        if stages:  # the previous stage is done
-            bar.update(1)
-        stages.append(text)
-        bar.set_description(f"report: {text}")
-
-    try:
-        rep = build_report(args.out, model_dir=args.model, validation=args.validation,
-                           samples=args.samples, seed=args.seed, simulate_root=args.passages,
-                           command=command, progress=progress,
-                           target_years=args.target_years)
-    finally:
-        bar.close()
-    if args.json:
-        print_json(rep)
-        return 0
-    for v, d in rep["vehicles"].items():
-        lv = next(iter(d["life"]))
-        q = d["life"][lv]["life_years_quantiles"].get("p50")
-        print(f"  {v}: nominal peak {d['passage']['max_peak_stress_mpa']:.1f} MPa at x = "
-              f"{d['passage']['critical_section_m']:.2f} m; median life at {lv} % survival "
-              f"{'inf' if q is None else f'{q:.3g}'} years (this vehicle alone)")
-    val = rep.get("validation")
-    print(f"  validation: {'none found (run frog validate)' if not val else ('passed' if val['passed'] else 'FAILED')}")
-    print(f"  figures: {Path(args.out) / 'figures'}  data: {Path(args.out) / 'report.json'}, "
-          + ", ".join(str(Path(args.out) / t) for t in rep["tables"].values()))
-    print(f"report: {Path(rep['html']).resolve()}")
-    return 0
-
-
-def add_report_command(subparsers) -> argparse.ArgumentParser:
-    """Register ``frog report``; its handler returns an exit code."""
-    p = subparsers.add_parser(
-        "report", help="self-contained HTML report: stress, life, sensitivity, validation",
-        description="Writes report.html (figures embedded), report.json (every number in it) and "
-                    "the figures as PNG.  Reuses out/simulate-VEHICLE/passage.npz when it holds the "
-                    "nominal case and out/validate/validation.json when present.")
-    p.add_argument("--out", metavar="DIR", default=str(DEFAULT_OUT), help=f"default {DEFAULT_OUT}")
-    p.add_argument("--model", metavar="DIR", default=None,
-                   help="surrogate models: a directory with passenger/ and freight/ "
-                        "(default: the shipped models, package data surrogate/models)")
-    p.add_argument("--validation", metavar="FILE", default=None,
-                   help=f"validation.json of frog validate (default {DEFAULT_VALIDATION} if present)")
-    p.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
-                   help=f"Monte Carlo samples per life query (default {DEFAULT_SAMPLES:g})")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--target-years", type=float, default=REPORT_TARGET_YEARS,
-                   help="target of the table P(life < target) by method "
-                        f"(default {REPORT_TARGET_YEARS:g} years)")
-    p.add_argument("--passages", metavar="DIR", default="out",
-                   help="reuse DIR/simulate-VEHICLE/passage.npz when it is the nominal case "
-                        "(default out; else the solver runs)")
-    p.add_argument("--json", action="store_true", help="print report.json")
-    p.set_defaults(handler=_cmd_report)
-    return p

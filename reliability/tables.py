@@ -1,5 +1,5 @@
 """The life table for spreadsheets: ``frog life --csv`` and the tables ``frog report``
-writes next to ``report.json`` (``frog predict --csv``: :func:`surrogate.cli.stress_table`).
+writes next to ``report.json`` (``frog predict --csv``: :func:`surrogate.prediction.stress_table`).
 
 One row per survival level and section; the column names carry their units
 (:data:`LIFE_COLUMNS`, documented in the README); ``_low``/``_high`` columns are the

@@ -1,7 +1,8 @@
 """Command line of the surrogate: ``train-surrogate`` (also ``frog train-surrogate``) and
 ``frog predict``.
 
-Thin wrappers: parse, validate, call the library, print.  Heavy modules (torch, optuna,
+Command layer: parse, validate, call the library (:mod:`.pipeline`, :mod:`.prediction`,
+:mod:`.model_io`), print; only a program imports it (``frog``: :mod:`reliability.cli`).  Heavy modules (torch, optuna,
 scikit-learn) are imported inside the handlers so ``frog --help`` stays fast.  Every user
 error is one line ``<prog>: error: <what>`` with exit code 2.
 """
@@ -11,23 +12,19 @@ import argparse
 import json
 import logging
 import sys
-import warnings
 from pathlib import Path
 
+from highfidelity.cli import Parser, print_json
 from highfidelity.params import ParameterError
 
+from .prediction import predict_summary, stress_table
 from .shipped import default_model_dir, models_root
 
-__all__ = ["main", "register", "build_parser", "default_model_dir", "MODELS_ROOT"]
+__all__ = ["main", "register", "build_parser", "MODELS_ROOT"]
 
 #: Shipped default models, one directory per vehicle: package data of ``surrogate``
 #: (:mod:`surrogate.shipped`), so they are found from any working directory.
 MODELS_ROOT = models_root()
-
-
-def _print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
 
 
 # ------------------------------------------------------------- train-surrogate --
@@ -158,7 +155,7 @@ def _cmd_train(args) -> int:
 
     atomic_write_text(out / "report.json", json.dumps(report, indent=2, allow_nan=False))
     if args.json:
-        _print_json(report)
+        print_json(report)
         return 0
     print(f"{report['vehicle']} surrogate: {report['n_train']} training runs, "
           f"{report['ensemble']} members, {report['trials']} trials, {report['train_s']:.1f} s")
@@ -205,79 +202,6 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
 
-#: ``format`` of the JSON of ``frog predict`` (layout in the README's "JSON layouts").
-PREDICT_FORMAT = "frog-fatigue/predict/1"
-
-#: Columns of the stress table of ``frog predict --csv``, in order: the JSON's per-section
-#: keys (``_low``/``_high``: the calibrated predictive interval, empty for an uncalibrated
-#: model; ``_members_min``/``_members_max``: the ensemble members' min–max).
-STRESS_COLUMNS = ("vehicle", "section_m", "peak_stress_mpa", "peak_stress_low_mpa",
-                  "peak_stress_high_mpa", "peak_stress_members_min_mpa",
-                  "peak_stress_members_max_mpa", "peak_stress_std_mpa", "equivalent_stress_mpa",
-                  "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
-                  "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
-                  "is_critical_section")
-
-
-def stress_table(summary: dict):
-    """The stress table of one :func:`predict_summary`: a pandas DataFrame with one row per
-    section, columns :data:`STRESS_COLUMNS`."""
-    import numpy as np
-    import pandas as pd
-
-    df = pd.DataFrame({c: summary[c if c != "section_m" else "sections_m"]
-                       for c in STRESS_COLUMNS[1:-1]})
-    df.insert(0, "vehicle", summary["vehicle"])
-    df["is_critical_section"] = np.isclose(df["section_m"].to_numpy(), summary["critical_section_m"])
-    return df[list(STRESS_COLUMNS)]
-
-
-def predict_summary(model, case) -> dict:
-    """The answer of ``frog predict`` for one :class:`highfidelity.case.Case`.
-
-    ``*_low_mpa`` / ``*_high_mpa`` are the calibrated predictive interval at
-    ``interval_level`` (split-conformal, :mod:`surrogate.conformal`; None for a model
-    trained without calibration), ``*_members_min_mpa`` / ``*_members_max_mpa`` the
-    ensemble members' min–max, ``*_std_mpa`` the members' standard deviation.
-    """
-    import numpy as np
-
-    from .model import OutOfRangeWarning
-
-    x = case.as_array()[None, :]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", OutOfRangeWarning)
-        n_out = model.count_out_of_range(x)
-        iv = model.predict_interval(x, warn=False)
-    r = lambda a: None if a is None else np.round(np.asarray(a)[0], 3).tolist()  # noqa: E731
-    out = {"format": PREDICT_FORMAT, "vehicle": case.vehicle, "inputs": case.inputs(),
-           "sections_m": np.round(model.sections_m, 4).tolist()}
-    for t in ("peak_stress_mpa", "equivalent_stress_mpa"):
-        d, base = iv[t], t[:-len("_mpa")]
-        out[t] = r(d["mean"])
-        out[f"{base}_low_mpa"] = r(d["low"])
-        out[f"{base}_high_mpa"] = r(d["high"])
-        out[f"{base}_members_min_mpa"] = r(d["members_low"])
-        out[f"{base}_members_max_mpa"] = r(d["members_high"])
-        out[f"{base}_std_mpa"] = r(d["std"])
-    peak = iv["peak_stress_mpa"]["mean"][0]
-    crit = int(np.argmax(peak))
-    level = iv["level"]
-    out.update({
-        "interval_level": level,
-        "interval": (f"calibrated {100 * level:g} % predictive interval (split-conformal on "
-                     f"{model.calibration.n_calibration} held-out training runs, scaled by the "
-                     "members' spread)" if level is not None else
-                     "unavailable: the model was trained without calibration"),
-        "members_interval": f"min–max over the {model.n_members} ensemble members",
-        "critical_section_m": float(model.sections_m[crit]),
-        "max_peak_stress_mpa": float(peak[crit]),
-        "out_of_training_range": bool(n_out),
-        "targets": model.target_settings.to_dict(),
-    })
-    return out
-
-
 def _cmd_predict(args) -> int:
     from highfidelity.case import Case
     from highfidelity.cli import parse_sets
@@ -307,7 +231,7 @@ def _cmd_predict(args) -> int:
 
         write_table(stress_table(out), table_path)
     if args.json:
-        _print_json(out)
+        print_json(out)
         return 0
     print(f"{case.vehicle} at {case.speed_kmh:g} km/h (surrogate, {model.n_members} members)")
     print(f"  max peak rail-bottom stress {out['max_peak_stress_mpa']:.1f} MPa at "
@@ -331,11 +255,6 @@ def _cmd_predict(args) -> int:
 
 
 # ------------------------------------------------------------------ wiring --
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2 (argparse's convention)
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def register(sub) -> None:
     """Add ``train-surrogate`` and ``predict`` to ``frog``'s subparsers."""
     p = sub.add_parser("train-surrogate",
@@ -348,7 +267,7 @@ def register(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="train-surrogate",
+    p = Parser(prog="train-surrogate",
                 description="Train the neural surrogate of the frog solver on a dataset, "
                             "evaluate it on held-out runs and save it.")
     from highfidelity.cli import add_common_options

@@ -264,12 +264,6 @@ class SurrogateModel:
         self._check_range(a, warn)
         return self._split(self._forward.members(a))
 
-    def save(self, directory):
-        """Write the model (see :func:`surrogate.model_io.save_model`)."""
-        from .model_io import save_model
-
-        return save_model(self, directory)
-
     def __repr__(self) -> str:
         cal = "uncalibrated" if self.calibration is None else \
             f"calibrated {100 * self.calibration.level:g} %"

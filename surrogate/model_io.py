@@ -29,9 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from highfidelity.dataset import atomic_write_text, sha256_file
-from highfidelity.digest import check_digest, with_digest
-from highfidelity.params import ParameterError
+from highfidelity.checksums import check_digest, sha256_file, with_digest
+from highfidelity.params import ParameterError, atomic_write_text
 
 from .model import MODEL_FORMAT, SurrogateModel
 from .network import NetConfig

@@ -113,7 +113,7 @@ def test_life_table_opens_in_pandas_with_the_documented_columns(capsys, tmp_path
 def test_predict_table_is_the_json_per_section(capsys, tmp_path):
     import pandas as pd
 
-    from surrogate.cli import STRESS_COLUMNS
+    from surrogate.prediction import STRESS_COLUMNS
 
     path = tmp_path / "p.csv"
     out = _json(capsys, ["predict", "--vehicle", "passenger", "--set", "speed_kmh=180",

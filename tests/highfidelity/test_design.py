@@ -2,7 +2,6 @@
 scipy.stats.truncnorm (an independent implementation of the same distribution), the
 Latin-hypercube one-point-per-stratum property (McKay et al. 1979), truncation, coverage
 counts, the design file format and its error messages."""
-import argparse
 import json
 
 import numpy as np
@@ -14,7 +13,7 @@ from scipy import stats
 
 from highfidelity.case import nominal_inputs
 from highfidelity.design import (
-    add_design_command, design_bounds, design_coverage, load_design, make_design, save_design,
+    design_bounds, design_coverage, load_design, make_design, save_design,
 )
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 from highfidelity.params import ParameterError
@@ -212,8 +211,11 @@ def test_save_rejects_invalid(tmp_path, good):
 
 # -------------------------------------------------------------------------------- CLI --
 def _cli(argv):
-    p = argparse.ArgumentParser(prog="frog")
-    add_design_command(p.add_subparsers())
+    from highfidelity.cli import Parser
+    from highfidelity.cli.design import register
+
+    p = Parser(prog="frog")
+    register(p.add_subparsers())
     args = p.parse_args(argv)
     return args.handler(args)
 

@@ -28,20 +28,11 @@ from highfidelity.simulate import Solver, SolverSettings
 SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 SHORT_TOML = "[settings]\nlead_start_m = -1.0\ntrail_end_m = 0.0\nhistory_length_m = 1.0\n"
 
-# `frog generate` as the user runs it: through reliability.cli when the command is
-# registered there, else through a parser holding only this subcommand.
+# `frog generate` as the user runs it
 CLI = """
-import argparse, logging, sys
-from highfidelity.generate import add_generate_command
-from reliability.cli import build_parser, main
-sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-if "generate" in sub.choices:
-    sys.exit(main(sys.argv[1:]))
-logging.basicConfig(level=logging.INFO)
-p = argparse.ArgumentParser(prog="frog")
-add_generate_command(p.add_subparsers())
-a = p.parse_args(sys.argv[1:])
-sys.exit(a.handler(a))
+import sys
+from reliability.cli import main
+sys.exit(main(sys.argv[1:]))
 """
 
 

@@ -261,7 +261,7 @@ def test_life_table_next_to_report_json_holds_its_numbers(report):
         assert sum(counts) > 0
         for lv in blk["life"].values():
             assert len(lv["histogram_lg_life_years_edges"]) == len(counts) + 1
-    from surrogate.cli import STRESS_COLUMNS
+    from surrogate.prediction import STRESS_COLUMNS
 
     stress = pd.read_csv(out / "stress.csv")
     assert list(stress.columns) == list(STRESS_COLUMNS)

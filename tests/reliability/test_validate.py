@@ -13,7 +13,6 @@ settings, on a local Dask cluster of one process, through the same run machinery
 * the shipped surrogate (when built) must pass on the command line and a copy of it with
   its outputs scaled by 1.05 must fail with exit code 1.
 """
-import argparse
 import json
 import math
 
@@ -65,22 +64,10 @@ def runs(tmp_path_factory):
 
 
 def _cli(argv, capsys):
-    """``frog validate`` as the user runs it (through reliability.cli once registered)."""
-    from reliability.cli import build_parser, main
-    from reliability.validate import add_validate_command
+    """``frog validate`` as the user runs it."""
+    from reliability.cli import main
 
-    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    if "validate" in sub.choices:
-        rc = main(["validate", *argv])
-    else:
-        p = argparse.ArgumentParser(prog="frog")
-        add_validate_command(p.add_subparsers())
-        a = p.parse_args(["validate", *argv])
-        try:
-            rc = a.handler(a)
-        except ParameterError as exc:
-            print(f"frog: error: {exc}")
-            rc = 2
+    rc = main(["validate", *argv])
     return rc, capsys.readouterr()
 
 

@@ -81,13 +81,15 @@ def test_cli_errors_are_one_line(trained_dir, tmp_path, capsys):
 def test_default_model_dir_is_package_data():
     import surrogate
 
-    d = cli.default_model_dir("freight")
+    from surrogate.shipped import default_model_dir
+
+    d = default_model_dir("freight")
     assert d.parts[-3:] == ("surrogate", "models", "freight")
     assert d.parent.parent == Path(surrogate.__file__).parent  # found via the package, not the cwd
     assert cli.MODELS_ROOT.is_absolute()
     for v in ("passenger", "freight"):  # shipped: the loader's two files
-        assert (cli.default_model_dir(v) / "model.json").is_file()
-        assert (cli.default_model_dir(v) / "weights.safetensors").is_file()
+        assert (default_model_dir(v) / "model.json").is_file()
+        assert (default_model_dir(v) / "weights.safetensors").is_file()
 
 
 def test_corrupted_dataset_is_one_line_error(synthetic_data, tmp_path, capsys):

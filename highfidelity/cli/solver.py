@@ -1,149 +1,27 @@
-"""Subcommands of ``frog`` that belong to the high-fidelity solver.
+"""``frog track``, ``frog static``, ``frog simulate`` and ``frog geometry``: the solver's
+commands.  Parse, call the library, print; heavy modules are imported inside the handlers
+so ``frog --help`` and the other subcommands start fast.
 
-Thin wrappers: parse, validate, call the library, print.  Heavy modules are imported
-inside the handlers so ``frog --help`` and the other subcommands start fast.
+Command layer: imports the solver library and :mod:`.program`.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from .params import ParameterError
+from ..params import ParameterError
+from ..turnout import load_turnout
+from .program import (add_contact_model_arg, add_turnout_arg, add_vehicle_args, json_format,
+                      parse_sets, print_json)
 
-__all__ = ["register", "load_turnout", "print_json", "run_program", "add_vehicle_args", "parse_sets",
-           "foreign_package", "quiet_libraries", "show_progress", "progress_bar", "add_common_options"]
-
-
-#: The top-level packages of this distribution (``surrogate`` and ``reliability`` are also
-#: the names of unrelated projects on the package index).
-PACKAGES = ("highfidelity", "surrogate", "reliability")
-DISTRIBUTION = "frog-fatigue"
-
-
-def foreign_package(names=PACKAGES) -> str | None:
-    """``None`` when every imported package of ``names`` is this project's, else the one
-    line that says which one is not (its ``__distribution__`` marker is missing)."""
-    import importlib
-
-    for name in names:
-        try:
-            mod = importlib.import_module(name)
-        except Exception as exc:  # a foreign package's __init__ may fail in any way
-            return (f"package {name!r} cannot be imported ({type(exc).__name__}: {exc}); "
-                    f"reinstall {DISTRIBUTION}").replace("\n", " ")
-        if getattr(mod, "__distribution__", None) != DISTRIBUTION:
-            where = getattr(mod, "__file__", None) or ", ".join(getattr(mod, "__path__", []))
-            return (f"the imported package {name!r} ({where}) is not {DISTRIBUTION}'s: an unrelated "
-                    f"project of the same name shadows it; uninstall that project or install "
-                    f"{DISTRIBUTION} in its own virtual environment")
-    return None
-
-
-#: Libraries whose INFO logging (Dask's ~30 lines of scheduler/nanny/worker start-up per
-#: cluster, optuna's line per trial, numba's compiler notes) stays at WARNING unless ``-v``.
-QUIET_LOGGERS = ("distributed", "dask", "numba", "optuna", "tornado", "bokeh")
-
-
-def quiet_libraries(verbose: bool) -> None:
-    """Set the third-party loggers to WARNING (INFO with ``verbose``).
-
-    ``distributed`` configures its own loggers when it is imported — also in every worker
-    process a local cluster spawns — from the Dask config, so its level is set through the
-    environment (``DASK_LOGGING__DISTRIBUTED``, inherited by the workers) before the import;
-    a value the user set is kept."""
-    import logging
-    import os
-
-    level = logging.INFO if verbose else logging.WARNING
-    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "info" if verbose else "warning")
-    for name in QUIET_LOGGERS:
-        logging.getLogger(name).setLevel(level)
-    if "optuna" in sys.modules:  # optuna has its own handler; set again on its import
-        sys.modules["optuna"].logging.set_verbosity(level)
-
-
-def show_progress(args) -> bool:
-    """Progress bars (tqdm, on stderr): on unless ``--quiet`` or stderr is not a terminal."""
-    return not getattr(args, "quiet", False) and sys.stderr.isatty()
-
-
-def progress_bar(args, *, total: float | None, desc: str, unit: str):
-    """A tqdm bar on stderr for a long command (disabled as :func:`show_progress` says)."""
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, disable=not show_progress(args),
-                dynamic_ncols=True, leave=False)
-
-
-def run_program(prog: str, args) -> int:
-    """Run a parsed command's handler the way every program of the toolkit does: logging
-    at WARNING (INFO with ``-v``; third-party libraries too, :func:`quiet_libraries`), a
-    ParameterError as one line ``PROG: error: …`` with exit code 2, Ctrl-C as
-    ``PROG: interrupted`` with 130, a closed pipe (``frog life --json | head``) quietly."""
-    import logging
-
-    verbose = bool(getattr(args, "verbose", False))
-    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    quiet_libraries(verbose)
-    try:
-        return int(args.handler(args) or 0)
-    except BrokenPipeError:
-        import os
-
-        # the reader went away: nothing more can be printed; silence the flush at exit
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
-    except ParameterError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
-
-
-def add_common_options(parser: argparse.ArgumentParser, *, on_subcommand: bool = False) -> None:
-    """``-v/--verbose`` and ``-q/--quiet`` on a program and on each of its subcommands
-    (``frog -v life`` and ``frog life -v`` both work; on a subcommand the defaults are
-    suppressed so they do not overwrite the program's)."""
-    default = argparse.SUPPRESS if on_subcommand else False
-    have = parser._option_string_actions
-    if "--verbose" not in have:
-        parser.add_argument("-v", "--verbose", action="store_true", default=default,
-                            help="log progress (INFO) to stderr, also of Dask, numba and optuna")
-    if "--quiet" not in have:
-        parser.add_argument("-q", "--quiet", action="store_true", default=default,
-                            help="no progress bars or progress lines on stderr")
-
-
-def json_format(command: str) -> str:
-    """The ``format`` key of a command's JSON output (layouts in the README's "JSON
-    layouts"; the number changes whenever a key is renamed or removed)."""
-    return f"frog-fatigue/{command}/1"
-
-
-def print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
-
-
-def load_turnout(path: str | None):
-    from .turnout import Turnout
-
-    return Turnout.default() if path is None else Turnout.from_toml(path, base=Turnout.default())
-
-
-def _add_turnout_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--turnout", metavar="FILE", default=None,
-                   help="turnout parameters (TOML); keys not given keep the defaults")
+__all__ = ["register"]
 
 
 # ---------------------------------------------------------------------- track --
 def _cmd_track(args) -> int:
-    from .static import track_summary
-    from .track import build_track
+    from ..static import track_summary
+    from ..track import build_track
 
     track = build_track(load_turnout(args.turnout))
     summary = {"format": json_format("track"), **track_summary(track)}
@@ -162,18 +40,18 @@ def _cmd_track(args) -> int:
 
 # --------------------------------------------------------------------- static --
 def _cmd_static(args) -> int:
-    from .static import static_check
-    from .track import build_track
+    from ..static import static_check
+    from ..track import build_track
 
-    from .params import check_number
-    from .turnout import RAIL_NAMES
+    from ..params import check_number
+    from ..turnout import RAIL_NAMES
 
     if args.load_kn is not None and args.vehicle is not None:
         raise ParameterError("static: give either --load-kn or --vehicle, not both")
     # cheap checks first, before the track model is built (its extent bounds --position-m)
     check_number("--position-m", args.position_m)
     if args.rail not in RAIL_NAMES:
-        from .params import did_you_mean
+        from ..params import did_you_mean
 
         raise ParameterError(f"--rail: unknown rail {args.rail!r}{did_you_mean(args.rail, RAIL_NAMES)}; "
                              f"choose one of {', '.join(RAIL_NAMES)}")
@@ -185,7 +63,7 @@ def _cmd_static(args) -> int:
     check_number("--position-m", args.position_m, float(x_rail[0]), float(x_rail[-1]))
     kwargs = {}
     if args.vehicle is not None:
-        from .vehicle import vehicle_by_name
+        from ..vehicle import vehicle_by_name
 
         v = vehicle_by_name(args.vehicle)
         offsets = v.axle_offsets_m() - v.axle_offsets_m()[0]  # leading axle at the position
@@ -198,11 +76,11 @@ def _cmd_static(args) -> int:
     # one key per number: the loaded rail's deflection is given at its sections_m
     out["deflection_along"][out["rail"]].pop("x_m", None)
     if args.out:
-        from .plots import plot_static
+        from ..plots import plot_static
 
         out_dir = Path(args.out)
         out_dir.mkdir(parents=True, exist_ok=True)
-        from .dataset import atomic_write_text
+        from ..dataset import atomic_write_text
 
         atomic_write_text(out_dir / "static.json", json.dumps(out, indent=2))
         out["figure"] = str(plot_static(result, out_dir / "static.png"))
@@ -220,26 +98,11 @@ def _cmd_static(args) -> int:
     return 0
 
 
-# ------------------------------------------------------------------- simulate --
-def parse_sets(items: list[str] | None) -> dict[str, float]:
-    """``--set NAME=VALUE`` pairs → {name: float}; names are checked by ``Case``."""
-    out: dict[str, float] = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise ParameterError(f"--set: expected NAME=VALUE, got {item!r}")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise ParameterError(f"--set {name}: expected a number, got {value!r}") from None
-    return out
-
-
 def _cmd_simulate(args) -> int:
     import time
 
-    from .case import Case
-    from .simulate import SimulationError, SolverSettings, simulate
+    from ..case import Case
+    from ..simulate import SimulationError, SolverSettings, simulate
 
     sets = parse_sets(args.set)
     if args.speed_kmh is not None:
@@ -259,11 +122,11 @@ def _cmd_simulate(args) -> int:
     summary["total_s"] = round(time.perf_counter() - t0, 3)
     out_dir = Path(args.out) if args.out else Path("out") / f"simulate-{args.vehicle}"
     out_dir.mkdir(parents=True, exist_ok=True)
-    from .plots import plot_passage
+    from ..plots import plot_passage
 
     summary["passage_file"] = str(passage.save(out_dir / "passage.npz"))
     summary["figures"] = plot_passage(passage, out_dir)
-    from .dataset import atomic_write_text
+    from ..dataset import atomic_write_text
 
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2))
     if args.json:
@@ -284,23 +147,17 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
-def _add_contact_model_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--contact-model", choices=("profile", "cone"), default="profile",
-                   help="profile (default): the vehicle's real wheel profile (LMA / LM) on the "
-                        "real rail heads; cone: conical treads, the simplification to compare")
-
-
 def _cmd_geometry(args) -> int:
-    from .frog_geometry import frog_geometry
+    from ..frog_geometry import frog_geometry
 
     turnout = load_turnout(args.turnout)
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{args.vehicle}"
     result = {"format": json_format("geometry"), **frog_geometry(args.vehicle, turnout)}
     out_dir.mkdir(parents=True, exist_ok=True)
-    from .plots import plot_geometry
+    from ..plots import plot_geometry
 
     result["figures"] = plot_geometry(result, out_dir)
-    from .params import atomic_write_text
+    from ..params import atomic_write_text
 
     atomic_write_text(out_dir / "geometry.json", json.dumps(result, indent=2, allow_nan=False))
     if args.json:
@@ -323,21 +180,10 @@ def _cmd_geometry(args) -> int:
     return 0
 
 
-def add_vehicle_args(p: argparse.ArgumentParser) -> None:
-    """``--vehicle`` and ``--set NAME=VALUE`` as ``simulate`` and ``predict`` share them."""
-    from .inputs import INPUT_NAMES
-
-    p.add_argument("--vehicle", choices=("passenger", "freight"), default="passenger",
-                   help="passenger = CRH2 motor car, freight = loaded C70 (default passenger)")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="set one of the 7 random inputs (unset ones at nominal): "
-                        + ", ".join(INPUT_NAMES))
-
-
 def register(sub) -> None:
     """Add the solver's subcommands to ``frog``'s subparsers."""
     p = sub.add_parser("track", help="summarise the finite-element model of the frog")
-    _add_turnout_arg(p)
+    add_turnout_arg(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_track)
 
@@ -350,7 +196,7 @@ def register(sub) -> None:
                    help="instead of --load-kn: a vehicle's static wheel loads (passenger|freight), "
                         "leading axle at --position-m")
     p.add_argument("--out", metavar="DIR", default=None, help="write static.json and static.png here")
-    _add_turnout_arg(p)
+    add_turnout_arg(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_static)
 
@@ -360,8 +206,8 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write passage.npz, summary.json and PNG plots here "
                         "(default out/simulate-VEHICLE)")
-    _add_contact_model_arg(p)
-    _add_turnout_arg(p)
+    add_contact_model_arg(p)
+    add_turnout_arg(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_simulate)
 
@@ -372,16 +218,8 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write geometry.json, wheel_path.png and contact_points.png here "
                         "(default out/geometry-VEHICLE)")
-    _add_turnout_arg(p)
+    add_turnout_arg(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_geometry)
 
-    from .design import add_design_command
 
-    add_design_command(sub)
-    try:
-        from .generate import add_generate_command
-    except ImportError:  # generate.py not complete yet
-        add_generate_command = None
-    if add_generate_command is not None:
-        add_generate_command(sub)

@@ -1,51 +1,15 @@
-"""The ``frog`` command line: one program with subcommands.
+"""``frog life``: the probabilistic fatigue life of the point rail
+(:func:`reliability.life.life_query` does the work; this module parses and prints).
 
-The program lives in the top layer (``reliability``) because it composes all three
-packages; each package registers its own subcommands (``highfidelity.cli.register``,
-``surrogate.cli.register``), so dependencies still point one way.
-
-Every user error (:class:`highfidelity.params.ParameterError`) is printed as one line
-``frog: error: <field>: <what is wrong>`` with exit code 2, never a traceback.
+Command layer: imports the library and :mod:`highfidelity.cli`.
 """
 from __future__ import annotations
 
 import argparse
-import sys
 
-from highfidelity import cli as hf_cli
+from highfidelity.cli import print_json, progress_bar
 
-__all__ = ["main", "build_parser"]
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="frog",
-        description="Fatigue life of the movable point rail of a turnout frog.",
-    )
-    hf_cli.add_common_options(parser)
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
-    hf_cli.register(sub)
-    try:
-        from surrogate import cli as sg_cli
-    except ImportError:  # pragma: no cover - the surrogate package is part of the project
-        sg_cli = None
-    if sg_cli is not None and hasattr(sg_cli, "register"):
-        sg_cli.register(sub)
-    _register_life(sub)
-    from .report import add_report_command
-    from .validate import add_validate_command
-
-    add_validate_command(sub)
-    add_report_command(sub)
-    for p in sub.choices.values():
-        hf_cli.add_common_options(p, on_subcommand=True)
-    return parser
+__all__ = ["register", "LIFE_PROGRESS_SAMPLES"]
 
 
 #: ``frog life`` draws a progress bar from this many samples per vehicle on.
@@ -57,10 +21,8 @@ def _fmt_life(v) -> str:
 
 
 def _cmd_life(args) -> int:
-    from highfidelity.cli import print_json
-
-    from .life import life_query
-    from .sn import LifeSettings
+    from ..life import life_query
+    from ..sn import LifeSettings
 
     table_path = None
     if args.csv is not None:
@@ -70,7 +32,7 @@ def _cmd_life(args) -> int:
     settings = LifeSettings() if args.life_settings is None else LifeSettings.from_toml(args.life_settings)
     from highfidelity.params import ParameterError
 
-    from .failure_probability import check_pf_method
+    from ..failure_probability import check_pf_method
 
     if args.cycles is not None:
         settings = settings.replace(cycle_definition=args.cycles)
@@ -79,7 +41,7 @@ def _cmd_life(args) -> int:
             raise ParameterError(f"{opt}: needs --target-years (the probability is P(life < target))")
     pf_method = check_pf_method(args.pf_method or "auto")
     # a bar only where the wait is long enough to need one (≥ 1e6 samples: seconds)
-    bar = hf_cli.progress_bar(args, total=args.samples, desc="life", unit="sample") \
+    bar = progress_bar(args, total=args.samples, desc="life", unit="sample") \
         if isinstance(args.samples, int) and args.samples >= LIFE_PROGRESS_SAMPLES else None
     try:
         result, lres = life_query(args.vehicle, model_dir=args.model, samples=args.samples,
@@ -94,7 +56,7 @@ def _cmd_life(args) -> int:
     if table_path is not None:
         from highfidelity.tables import write_table
 
-        from .tables import life_table
+        from ..tables import life_table
 
         write_table(life_table(lres, vehicle=args.vehicle,
                                members=lres.meta.get("member_results", ())), table_path)
@@ -154,7 +116,7 @@ def _survival(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a survival level in % (99, 99.9, 99.99), got {text!r}")
 
 
-def _register_life(sub) -> None:
+def register(sub) -> None:
     p = sub.add_parser("life", help="probabilistic fatigue life of the point rail (surrogate)")
     p.add_argument("--vehicle", default="mix", help="passenger, freight or mix (default mix)")
     p.add_argument("--model", metavar="DIR", default=None,
@@ -186,15 +148,3 @@ def _register_life(sub) -> None:
                         "as CSV, or Parquet when FILE ends in .parquet")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_life)
-
-
-def main(argv: list[str] | None = None) -> int:
-    problem = hf_cli.foreign_package()
-    if problem is not None:
-        print(f"frog: error: {problem}", file=sys.stderr)
-        return 2
-    return hf_cli.run_program("frog", build_parser().parse_args(argv))
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

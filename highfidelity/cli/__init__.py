@@ -1,0 +1,28 @@
+"""The command layer of the solver: ``frog track``, ``static``, ``simulate``, ``geometry``
+(:mod:`.solver`), ``design`` (:mod:`.design`) and ``generate`` (:mod:`.generate`), and the
+machinery every command of the toolkit shares (:mod:`.program`: the parser, running a
+command, progress bars, JSON output).
+
+Only a program imports this package (``frog``: :mod:`reliability.cli`; ``train-surrogate``:
+:mod:`surrogate.cli`); it may import any library module, no library module imports it.
+"""
+from __future__ import annotations
+
+from .program import (DISTRIBUTION, PACKAGES, QUIET_LOGGERS, Parser, add_common_options,
+                      add_contact_model_arg, add_turnout_arg, add_vehicle_args,
+                      foreign_package, json_format, parse_sets, print_json, progress_bar,
+                      quiet_libraries, run_program, show_progress)
+
+__all__ = ["register", "Parser", "PACKAGES", "DISTRIBUTION", "foreign_package",
+           "QUIET_LOGGERS", "quiet_libraries", "show_progress", "progress_bar", "run_program",
+           "add_common_options", "json_format", "print_json", "parse_sets", "add_vehicle_args",
+           "add_turnout_arg", "add_contact_model_arg"]
+
+
+def register(sub) -> None:
+    """Add the solver's subcommands to ``frog``'s subparsers."""
+    from . import design, generate, solver
+
+    solver.register(sub)
+    design.register(sub)
+    generate.register(sub)

@@ -1,0 +1,72 @@
+"""``frog generate``: run the solver over a design on Dask and write the dataset
+(:func:`highfidelity.generate.run_design` does the work; this module parses and prints).
+
+Command layer: imports the library and :mod:`.program`.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import shlex
+import sys
+
+from ..generate import load_settings, run_design
+from ..turnout import load_turnout
+from .program import json_format, print_json, show_progress
+
+__all__ = ["register"]
+
+
+def _cmd_generate(args) -> int:
+    # dask's own INFO lines (cluster start/stop) would drown ours under `frog -v`
+    dist = logging.getLogger("distributed")
+    dist.setLevel(max(logging.WARNING, dist.getEffectiveLevel()))
+    settings = load_settings(args.settings)
+    turnout = load_turnout(args.turnout)
+    progress = show_progress(args) and not args.no_progress
+    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
+        else shlex.join(sys.argv)
+    summary = run_design(args.design, args.out, scheduler=args.scheduler, workers=args.workers,
+                         settings=settings, turnout=turnout, progress=progress,
+                         retry_failed=args.retry_failed, cycle_floor_mpa=args.cycle_floor_mpa,
+                         command=command)
+    if args.json:
+        print_json({"format": json_format("generate"), **summary})
+    else:
+        print(f"generate: {summary['n_design']} cases of {summary['vehicle']} in {summary['design']}: "
+              f"{summary['n_ok']} ok, {summary['n_failed']} failed, {summary['n_skipped']} were already done, "
+              f"{summary['n_computed']} computed now"
+              + (f" ({summary['cases_per_minute']:.1f} cases/min on {summary['cluster']})"
+                 if summary["cases_per_minute"] else ""))
+        for e in summary["errors"]:
+            print(f"  case {e['case_id']}: no result: {e['reason']}")
+        if summary["complete"]:
+            print(f"  dataset: {summary['dataset']}")
+        else:
+            print(f"  {summary['n_missing']} case(s) without a result; rerun the same command to compute them")
+    return 0 if summary["complete"] else 1
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Register ``frog generate`` on ``frog``'s subparsers; the handler returns an exit code."""
+    p = subparsers.add_parser(
+        "generate", help="run the solver over a design on Dask and write the dataset",
+        description="Runs every case of the design that has no result in --out yet (rerun the "
+                    "same command to resume after a crash), then writes the dataset there.")
+    p.add_argument("--design", required=True, metavar="FILE", help="design file (frog design)")
+    p.add_argument("--out", required=True, metavar="DIR", help="run and dataset directory")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None, metavar="K",
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--settings", default=None, metavar="FILE",
+                   help="solver settings (TOML, keys of SolverSettings; default: production values)")
+    p.add_argument("--turnout", default=None, metavar="FILE",
+                   help="turnout parameters (TOML); keys not given keep the defaults")
+    p.add_argument("--retry-failed", action="store_true", help="run cases recorded as failed again")
+    p.add_argument("--cycle-floor-mpa", type=float, default=0.0, metavar="MPA",
+                   help="drop rainflow cycles with a smaller range, MPa (default 0: keep all)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (as --quiet)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(handler=_cmd_generate)
+    return p

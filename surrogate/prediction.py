@@ -1,0 +1,84 @@
+"""The answer of ``frog predict`` for one case — the surrogate's stress per section with its
+calibrated interval and the members' spread — and its stress table (``--csv``; the
+report's ``stress.csv``).
+
+Library: imports :mod:`surrogate.model` and numpy / pandas (on call); never the command layer.
+"""
+from __future__ import annotations
+
+import warnings
+
+__all__ = ["PREDICT_FORMAT", "STRESS_COLUMNS", "stress_table", "predict_summary"]
+
+
+#: ``format`` of the JSON of ``frog predict`` (layout in the README's "JSON layouts").
+PREDICT_FORMAT = "frog-fatigue/predict/1"
+
+#: Columns of the stress table of ``frog predict --csv``, in order: the JSON's per-section
+#: keys (``_low``/``_high``: the calibrated predictive interval, empty for an uncalibrated
+#: model; ``_members_min``/``_members_max``: the ensemble members' min–max).
+STRESS_COLUMNS = ("vehicle", "section_m", "peak_stress_mpa", "peak_stress_low_mpa",
+                  "peak_stress_high_mpa", "peak_stress_members_min_mpa",
+                  "peak_stress_members_max_mpa", "peak_stress_std_mpa", "equivalent_stress_mpa",
+                  "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
+                  "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
+                  "is_critical_section")
+
+
+def stress_table(summary: dict):
+    """The stress table of one :func:`predict_summary`: a pandas DataFrame with one row per
+    section, columns :data:`STRESS_COLUMNS`."""
+    import numpy as np
+    import pandas as pd
+
+    df = pd.DataFrame({c: summary[c if c != "section_m" else "sections_m"]
+                       for c in STRESS_COLUMNS[1:-1]})
+    df.insert(0, "vehicle", summary["vehicle"])
+    df["is_critical_section"] = np.isclose(df["section_m"].to_numpy(), summary["critical_section_m"])
+    return df[list(STRESS_COLUMNS)]
+
+
+def predict_summary(model, case) -> dict:
+    """The answer of ``frog predict`` for one :class:`highfidelity.case.Case`.
+
+    ``*_low_mpa`` / ``*_high_mpa`` are the calibrated predictive interval at
+    ``interval_level`` (split-conformal, :mod:`surrogate.conformal`; None for a model
+    trained without calibration), ``*_members_min_mpa`` / ``*_members_max_mpa`` the
+    ensemble members' min–max, ``*_std_mpa`` the members' standard deviation.
+    """
+    import numpy as np
+
+    from .model import OutOfRangeWarning
+
+    x = case.as_array()[None, :]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", OutOfRangeWarning)
+        n_out = model.count_out_of_range(x)
+        iv = model.predict_interval(x, warn=False)
+    r = lambda a: None if a is None else np.round(np.asarray(a)[0], 3).tolist()  # noqa: E731
+    out = {"format": PREDICT_FORMAT, "vehicle": case.vehicle, "inputs": case.inputs(),
+           "sections_m": np.round(model.sections_m, 4).tolist()}
+    for t in ("peak_stress_mpa", "equivalent_stress_mpa"):
+        d, base = iv[t], t[:-len("_mpa")]
+        out[t] = r(d["mean"])
+        out[f"{base}_low_mpa"] = r(d["low"])
+        out[f"{base}_high_mpa"] = r(d["high"])
+        out[f"{base}_members_min_mpa"] = r(d["members_low"])
+        out[f"{base}_members_max_mpa"] = r(d["members_high"])
+        out[f"{base}_std_mpa"] = r(d["std"])
+    peak = iv["peak_stress_mpa"]["mean"][0]
+    crit = int(np.argmax(peak))
+    level = iv["level"]
+    out.update({
+        "interval_level": level,
+        "interval": (f"calibrated {100 * level:g} % predictive interval (split-conformal on "
+                     f"{model.calibration.n_calibration} held-out training runs, scaled by the "
+                     "members' spread)" if level is not None else
+                     "unavailable: the model was trained without calibration"),
+        "members_interval": f"min–max over the {model.n_members} ensemble members",
+        "critical_section_m": float(model.sections_m[crit]),
+        "max_peak_stress_mpa": float(peak[crit]),
+        "out_of_training_range": bool(n_out),
+        "targets": model.target_settings.to_dict(),
+    })
+    return out

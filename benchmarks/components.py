@@ -40,10 +40,10 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
 
-    from highfidelity.contact import hertz_constants
-    from highfidelity.point_rail import PointRailGeometry
-    from highfidelity.track import build_track
-    from highfidelity.turnout import Turnout
+    from highfidelity.contact.laws import hertz_constants
+    from highfidelity.geometry.point_rail import PointRailGeometry
+    from highfidelity.track.assembly import build_track
+    from highfidelity.geometry.turnout import Turnout
 
     crown = np.linspace(0.01, 0.5, 1000)
     x = np.linspace(0.0, 2.0, 1000)

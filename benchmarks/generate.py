@@ -2,7 +2,7 @@
 
 For K = 1 and 2 it starts a ``LocalCluster`` of K single-threaded processes, warms every
 worker (solver built and numba kernels loaded, as after the first case of a real run),
-then times :func:`highfidelity.generate.run_design` over a small freight design with
+then times :func:`highfidelity.runs.generate.run_design` over a small freight design with
 shortened passages (``SolverSettings(lead_start_m=-1, trail_end_m=0, history_length_m=1)``,
 ≈ 1–2 s a case; the production passages cost more, the per-case overhead does not).
 
@@ -32,7 +32,7 @@ SETTINGS = dict(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 def _warm(vehicle: str, turnout_json: str, settings_json: str) -> float:
     """Runs on a worker: build its cached solver and run the nominal case once."""
     from highfidelity.case import Case
-    from highfidelity.generate import _worker_solver
+    from highfidelity.runs.generate import _worker_solver
 
     t0 = time.perf_counter()
     solver, _ = _worker_solver(vehicle, turnout_json, settings_json)
@@ -44,8 +44,8 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
     import pyarrow.parquet as pq
     from distributed import Client, LocalCluster
 
-    from highfidelity.generate import PARTS_DIR, run_design
-    from highfidelity.turnout import Turnout
+    from highfidelity.runs.generate import PARTS_DIR, run_design
+    from highfidelity.geometry.turnout import Turnout
 
     turnout_json = json.dumps(Turnout.default().to_dict(), sort_keys=True)
     settings_json = json.dumps(dataclasses.asdict(settings), sort_keys=True)
@@ -82,8 +82,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=16, help="cases in the design (default 16)")
     args = ap.parse_args()
-    from highfidelity.design import make_design, save_design
-    from highfidelity.simulate import SolverSettings
+    from highfidelity.runs.design import make_design, save_design
+    from highfidelity.solver.runner import SolverSettings
 
     settings = SolverSettings(**SETTINGS)
     load = os.getloadavg()

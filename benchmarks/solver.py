@@ -19,7 +19,7 @@ CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
 from highfidelity.case import Case
-from highfidelity.simulate import Solver
+from highfidelity.solver.runner import Solver
 veh = sys.argv[1]
 solver = Solver(veh)
 t1 = time.perf_counter()
@@ -41,7 +41,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     from highfidelity.case import Case
-    from highfidelity.simulate import Solver
+    from highfidelity.solver.runner import Solver
 
     result = {"benchmark": "solver", "cpu_count": os.cpu_count(), "vehicles": {}}
     with tempfile.TemporaryDirectory() as cache:

@@ -32,7 +32,7 @@ if str(ROOT) not in sys.path:
 def _analytic_dataset(n: int = 512, n_sections: int = 41, seed: int = 0):
     """An in-memory Dataset of the real shape (timing only)."""
     from highfidelity.case import nominal_inputs
-    from highfidelity.dataset import Dataset
+    from highfidelity.runs.dataset import Dataset
     from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 
     nom = nominal_inputs("freight")
@@ -57,7 +57,7 @@ def _analytic_dataset(n: int = 512, n_sections: int = 41, seed: int = 0):
 def main(argv=None) -> int:
     import torch
 
-    from highfidelity.dataset import load_dataset
+    from highfidelity.runs.dataset import load_dataset
     from surrogate.pipeline import DEFAULT_ENSEMBLE, DEFAULT_TRIALS, train_surrogate
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -1,12 +1,19 @@
 """High-fidelity vehicle–turnout coupled dynamics of a movable-point frog (numba).
 
-Pipeline, one module each: parameters (:mod:`.params`, :mod:`.inputs`, :mod:`.case`) →
-geometry (:mod:`.sections`, :mod:`.point_rail`, :mod:`.profiles`) → FE track
-(:mod:`.beam`, :mod:`.turnout`, :mod:`.track`) + multibody vehicle (:mod:`.vehicle`) →
-contact (:mod:`.contact`; the profile tables :mod:`.contact_geometry`, the conical-tread
-model :mod:`.contact_cone`) → integrator (:mod:`.integrator`) → stress recovery
-(:mod:`.stress`, :mod:`.rainflow`) → runner (:mod:`.simulate`) → `Passage`
-(:mod:`.passage`); :mod:`.frog_geometry` shows the contact geometry without dynamics.
+Pipeline, one subpackage per layer, each importing only those below it
+(docs/architecture.md)::
+
+    cli/       command layer: frog track, static, simulate, geometry, design, generate
+    runs/      design → generate (Dask) → dataset            (orchestration, no physics)
+    solver/    runner (builds once, runs cases) → integrator (numba kernels) → passage
+    contact/   tables (real profiles), cone → arrays (ContactArrays); laws (Hertz, Kalker,
+               FASTSIM); frog_geometry (the contact geometry without dynamics)
+    track/     beam → assembly (FE track, static solve) → stress recovery, static, rainflow
+    vehicle/   model (CRH2 / C70, the 42-DOF multibody vehicle)
+    geometry/  sections, point_rail, profiles, turnout
+    core       params, inputs, case, checksums, digest, tables, plots, api (this package's
+               top-level modules)
+
 Importing the package does no work.
 """
 #: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
@@ -19,10 +26,14 @@ __version__ = "0.2.0"
 #: (:func:`solver_source_digest`) is recorded in every dataset, run and model, and data
 #: made by another solver is refused where it would be mixed with this one's.
 SOLVER_SOURCES = (
-    "beam.py", "case.py", "contact.py", "contact_cone.py", "contact_geometry.py",
-    "inputs.py", "integrator.py", "passage.py", "point_rail.py", "profiles.py",
-    "rainflow.py", "sections.py", "simulate.py", "stress.py", "track.py", "turnout.py",
-    "vehicle.py", "data/chn60_outline.csv", "data/kalker_coefficients.csv",
+    "case.py", "inputs.py",
+    "geometry/point_rail.py", "geometry/profiles.py", "geometry/sections.py",
+    "geometry/turnout.py",
+    "track/assembly.py", "track/beam.py", "track/rainflow.py", "track/stress.py",
+    "vehicle/model.py",
+    "contact/arrays.py", "contact/cone.py", "contact/laws.py", "contact/tables.py",
+    "solver/integrator.py", "solver/passage.py", "solver/runner.py",
+    "data/chn60_outline.csv", "data/kalker_coefficients.csv",
     "data/point_rail.toml", "data/wheel_lm.csv", "data/wheel_lma.csv",
 )
 

@@ -3,7 +3,7 @@
 
 One call, one passage of a vehicle over the frog; the answer holds plain NumPy arrays and
 a pandas DataFrame whose names carry their units.  Solvers are built once per vehicle,
-turnout and settings and reused by later calls (:func:`highfidelity.simulate.simulate`).
+turnout and settings and reused by later calls (:func:`highfidelity.solver.runner.simulate`).
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ class PassageResult:
     stress_mpa : (nt, nh) recorded rail-bottom stress history σ(t, section), MPa
     critical_section_m : section of the highest peak, m
     max_peak_stress_mpa : that peak, MPa
-    passage : the full :class:`highfidelity.passage.Passage` (every rail, contact forces,
+    passage : the full :class:`highfidelity.solver.passage.Passage` (every rail, contact forces,
         rainflow cycles; ``passage.save(path)`` writes it as ``frog simulate`` does)
     """
 
@@ -64,9 +64,9 @@ def simulate_passage(vehicle: str = "passenger", *, turnout=None, settings=None,
     Parameters
     ----------
     vehicle : ``passenger`` (CRH2 motor car, 200 km/h) or ``freight`` (loaded C70, 120 km/h)
-    turnout : :class:`highfidelity.turnout.Turnout`, a turnout TOML path, or ``None`` (the
+    turnout : :class:`highfidelity.geometry.turnout.Turnout`, a turnout TOML path, or ``None`` (the
         default turnout)
-    settings : :class:`highfidelity.simulate.SolverSettings` (default: production values)
+    settings : :class:`highfidelity.solver.runner.SolverSettings` (default: production values)
     **inputs : any of the 7 random inputs by name (``speed_kmh=100``,
         ``car_body_mass_kg=60000`` ...); unset ones at the vehicle's nominal values.
         A name or value out of range raises :class:`highfidelity.params.ParameterError`
@@ -78,12 +78,12 @@ def simulate_passage(vehicle: str = "passenger", *, turnout=None, settings=None,
 
     Raises
     ------
-    highfidelity.simulate.SimulationError
+    highfidelity.solver.runner.SimulationError
         The run became unstable or a wheel left every rail too long (never data).
     """
     from .case import Case
-    from .turnout import load_turnout
-    from .simulate import simulate
+    from .geometry.turnout import load_turnout
+    from .solver.runner import simulate
 
     case = Case.nominal(vehicle, **inputs)  # validates names and ranges first
     if turnout is None or isinstance(turnout, str) or hasattr(turnout, "__fspath__"):

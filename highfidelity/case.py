@@ -14,7 +14,7 @@ import numpy as np
 
 from .inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
 from .params import ParameterError, check_number
-from .vehicle import VEHICLE_NAMES, Vehicle, vehicle_by_name
+from .vehicle.model import VEHICLE_NAMES, Vehicle, vehicle_by_name
 
 __all__ = ["Case", "nominal_inputs"]
 
@@ -78,7 +78,7 @@ class Case:
         """The vehicle's parameter set with this case's inputs applied (SI).
 
         A changed car body mass scales the car body's inertias in proportion (payload
-        assumed distributed like the body; stated in :mod:`highfidelity.vehicle`).
+        assumed distributed like the body; stated in :mod:`highfidelity.vehicle.model`).
         """
         v = base if base is not None else vehicle_by_name(self.vehicle)
         changes = {r.vehicle_field: r.to_si(getattr(self, r.name)) for r in RANDOM_INPUTS}

@@ -10,7 +10,7 @@ without the digest key).  Since that JSON holds the data files' checksums, the d
 covers the metadata *and* the data; the loaders refuse a mismatch, and a metadata file
 without the key, with a one-line error.
 
-The writers (:func:`highfidelity.dataset.write_dataset`, behind ``frog generate``, and
+The writers (:func:`highfidelity.runs.dataset.write_dataset`, behind ``frog generate``, and
 :func:`surrogate.model_io.save_model`, behind ``train-surrogate``) add it, so every
 dataset and model they write has it.  A dataset or model written before the digest
 existed is upgraded once, in place, by
@@ -67,7 +67,7 @@ def upgrade(directory: str | Path) -> str:
 def _verified(d: Path) -> tuple[Path, str, dict]:
     """The metadata file of the dataset or model in ``d``, its name for messages and its
     content, after checking its data files against the checksums it holds."""
-    from .dataset import CASES_FILE, FAILURES_FILE, MANIFEST_FILE
+    from .runs.dataset import CASES_FILE, FAILURES_FILE, MANIFEST_FILE
 
     if (d / MANIFEST_FILE).is_file():
         meta_path, what = d / MANIFEST_FILE, f"dataset {d}"
@@ -96,7 +96,7 @@ def restamp(directory: str | Path, old: str, *, new: str | None = None) -> list[
     ``--bit-identical``).  Raises ParameterError, before writing anything, when a data file
     or metadata digest does not check or a recorded digest is neither ``old`` nor ``new``."""
     from . import solver_source_digest
-    from .dataset import MANIFEST_FILE
+    from .runs.dataset import MANIFEST_FILE
 
     new = solver_source_digest() if new is None else new
     d = Path(directory)

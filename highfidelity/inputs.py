@@ -36,7 +36,7 @@ class RandomInput:
     name : contract name, carries the unit (``speed_kmh``)
     unit : unit of values given by that name
     cov : coefficient of variation of the normal distribution
-    vehicle_field : the :class:`highfidelity.vehicle.Vehicle` field (SI) it sets
+    vehicle_field : the :class:`highfidelity.vehicle.model.Vehicle` field (SI) it sets
     si_per_unit : factor from the user unit to the vehicle field's SI unit
     lo, hi : physically admissible range of a value given by a user (``--set``)
     description : one line for help texts and reports

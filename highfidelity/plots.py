@@ -108,7 +108,7 @@ def plot_static(result, path: str | Path) -> Path:
 def plot_geometry(result: dict, out_dir: str | Path, prefix: str = "") -> dict[str, str]:
     """``{prefix}wheel_path.png`` (rigid path of the frog-side wheel and the two rails'
     gaps) and ``{prefix}contact_points.png`` (lateral contact positions on wing and point
-    rail) of :func:`highfidelity.frog_geometry.frog_geometry`."""
+    rail) of :func:`highfidelity.contact.frog_geometry.frog_geometry`."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

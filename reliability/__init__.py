@@ -1,7 +1,12 @@
-"""Probabilistic fatigue life of the point rail: input distributions → sampling →
-surrogate → S–N/Goodman/Miner (:mod:`.sn`) → streaming life engine (:mod:`.engine`) →
-queries (:mod:`.life`), sensitivity, rare events, validation against the solver and the
-report; the ``frog`` program (:mod:`.cli`).  Importing the package does no work.
+"""Probabilistic fatigue life of the point rail, the pipeline's last stage::
+
+    distributions → sampling → surrogate (served with numpy) → S–N/Goodman/Miner (sn)
+      → streaming life engine (engine) → queries (life), rare_events, sensitivity
+      → validate (surrogate against the solver) → report (report.json → report.html)
+
+The ``frog`` program is assembled in the command layer :mod:`.cli` (with the ``life``,
+``validate`` and ``report`` commands).  The package imports :mod:`highfidelity` and
+:mod:`surrogate`; nothing imports it but the program.  Importing it does no work.
 """
 #: Marks this package as frog-fatigue's (``frog`` checks it: PyPI has unrelated
 #: projects named ``surrogate`` and ``reliability``).

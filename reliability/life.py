@@ -32,7 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from highfidelity.params import ParameterError, check_number, did_you_mean
-from highfidelity.vehicle import VEHICLE_NAMES
+from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from surrogate.shipped import default_model_dir
 

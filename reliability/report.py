@@ -44,7 +44,7 @@ import numpy as np
 
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError, check_number
-from highfidelity.vehicle import VEHICLE_NAMES
+from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from .sn import LifeSettings
 
@@ -83,7 +83,7 @@ def _nominal_passage(vehicle: str, simulate_root: Path | None, out: Path, solver
     """(Passage, source): ``simulate_root/simulate-<vehicle>/passage.npz`` when it holds the
     nominal case, else a new solver run at the nominal inputs (saved in ``out``)."""
     from highfidelity.case import nominal_inputs
-    from highfidelity.passage import Passage
+    from highfidelity.solver.passage import Passage
 
     nominal = nominal_inputs(vehicle)
     if simulate_root is not None:
@@ -101,7 +101,7 @@ def _nominal_passage(vehicle: str, simulate_root: Path | None, out: Path, solver
                     return p, str(path)
                 log.info("%s is not the nominal %s case; running the solver", path, vehicle)
     from highfidelity.case import Case
-    from highfidelity.simulate import Solver
+    from highfidelity.solver.runner import Solver
 
     log.info("running the solver: %s at its nominal inputs", vehicle)
     p = Solver(vehicle, settings=solver_settings).run(Case.nominal(vehicle))
@@ -362,7 +362,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
         The report (what ``report.json`` holds) plus ``html`` (the page's path).
     """
     from highfidelity import __version__
-    from highfidelity.dataset import atomic_write_text
+    from highfidelity.runs.dataset import atomic_write_text
 
     from .distributions import InputDistribution
     from .engine import log10_life_model
@@ -480,7 +480,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
             "distribution": dist.to_dict(),
         }
         # the frog as this vehicle's wheel sees it (frog geometry): rigid path, transfer
-        from highfidelity.frog_geometry import frog_geometry
+        from highfidelity.contact.frog_geometry import frog_geometry
         from highfidelity.plots import plot_geometry
 
         geo = frog_geometry(v)
@@ -573,7 +573,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                   "estimators": "Saltelli 2010 (first order), Jansen 1999 (total), bootstrap 95 %"},
         "interval_samples": isamp,
         "solver_settings": (dataclasses.asdict(solver_settings) if solver_settings is not None
-                            else "production defaults (highfidelity.simulate.SolverSettings())"),
+                            else "production defaults (highfidelity.solver.runner.SolverSettings())"),
     }
     report["figures"] = {k: str(Path(p).relative_to(out)) for k, p in figures.items()}
     # the spreadsheet table of `frog life --csv`, for each vehicle alone and the mix

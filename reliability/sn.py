@@ -267,10 +267,10 @@ def equivalent_stress(stress_mpa, counts, settings: LifeSettings | None = None, 
     ``S_eq = (b/k) lg Σ nᵢ 10^(k Sᵢ/b)`` over the cycles at or above the omission level
     (``-inf`` when there is none).  Independent of the survival level because all levels
     share the slope b:  ``Σ nᵢ/Nᵢ = 10^(−a/b) Σ nᵢ 10^(k Sᵢ/b) = 1/N(S_eq)``.  The one
-    implementation is :func:`highfidelity.rainflow.damage_equivalent_stress` (shared
+    implementation is :func:`highfidelity.track.rainflow.damage_equivalent_stress` (shared
     with the surrogate's training targets).
     """
-    from highfidelity.rainflow import damage_equivalent_stress
+    from highfidelity.track.rainflow import damage_equivalent_stress
 
     st = settings or LifeSettings()
     return damage_equivalent_stress(_stress(stress_mpa), counts, sn_b_mpa=st.sn_b_mpa,
@@ -279,8 +279,8 @@ def equivalent_stress(stress_mpa, counts, settings: LifeSettings | None = None, 
 
 
 def equivalent_stress_sections(cycles, settings: LifeSettings | None = None) -> np.ndarray:
-    """S_eq per section from :class:`highfidelity.rainflow.SectionCycles` (MPa)."""
-    from highfidelity.rainflow import damage_equivalent_stress
+    """S_eq per section from :class:`highfidelity.track.rainflow.SectionCycles` (MPa)."""
+    from highfidelity.track.rainflow import damage_equivalent_stress
 
     st = settings or LifeSettings()
     s = cycle_stress(cycles.ranges, cycles.means, st)
@@ -314,7 +314,7 @@ def passage_stress(history_mpa, settings: LifeSettings | None = None) -> np.ndar
         if st.amplitude == "peak":
             return h.max(axis=0)
         return h.max(axis=0) - h.min(axis=0)
-    from highfidelity.rainflow import rainflow_sections
+    from highfidelity.track.rainflow import rainflow_sections
 
     return equivalent_stress_sections(rainflow_sections(h, gate=st.rainflow_gate_mpa), st)
 
@@ -349,7 +349,7 @@ class TrafficMix:
             raise ParameterError("traffic: total vehicles per day must be > 0")
         tonnes = tuple(self.gross_tonnes)
         if not tonnes:
-            from highfidelity.vehicle import vehicle_by_name
+            from highfidelity.vehicle.model import vehicle_by_name
 
             tonnes = tuple(vehicle_by_name(n).total_mass_kg / 1000.0 for n in names)
         tonnes = tuple(float(check_number(f"traffic.{n}.gross_tonnes", t, 0, lo_open=True))

@@ -2,9 +2,9 @@
 
 For each vehicle, N cases are drawn (:func:`spot_check_cases`), run through the
 high-fidelity solver on Dask exactly as ``frog generate`` runs a design
-(:func:`highfidelity.generate.run_design` on a design written with
-:func:`highfidelity.design.save_design`, loaded back with
-:func:`highfidelity.dataset.load_dataset`), and compared with the surrogate
+(:func:`highfidelity.runs.generate.run_design` on a design written with
+:func:`highfidelity.runs.design.save_design`, loaded back with
+:func:`highfidelity.runs.dataset.load_dataset`), and compared with the surrogate
 (:func:`compare`).  The verdict is against declared :class:`Tolerances`.
 
 The spot-check cases (seeded, independent of the model)
@@ -67,7 +67,7 @@ import numpy as np
 
 from highfidelity.inputs import INPUT_NAMES, TRUNCATION_SIGMA
 from highfidelity.params import ParameterError, Params, check_number, did_you_mean, param
-from highfidelity.vehicle import VEHICLE_NAMES
+from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from .sn import LifeSettings, life_passages
 
@@ -178,7 +178,7 @@ def _run_key(vehicle: str, df, settings) -> str:
 
 def _complete_dataset(run_dir: Path, n: int):
     """The run's dataset if it is complete (every case ok or failed), else None."""
-    from highfidelity.dataset import load_dataset
+    from highfidelity.runs.dataset import load_dataset
 
     if not (run_dir / "manifest.json").is_file():
         return None
@@ -194,7 +194,7 @@ def run_spot_checks(vehicle: str, cases, runs_dir: str | Path, *, scheduler: str
     """Run the solver on ``cases`` (a :func:`spot_check_cases` frame) on Dask.
 
     The cases become a design file in ``runs_dir/<vehicle>-<key>/`` and are run there by
-    :func:`highfidelity.generate.run_design` (durable parts, resumable, failures recorded);
+    :func:`highfidelity.runs.generate.run_design` (durable parts, resumable, failures recorded);
     a complete run is reused without starting a cluster.
 
     Returns
@@ -203,10 +203,10 @@ def run_spot_checks(vehicle: str, cases, runs_dir: str | Path, *, scheduler: str
         the loaded dataset and the run summary (``None`` when reused).
     """
     from highfidelity import __version__
-    from highfidelity.dataset import load_dataset
-    from highfidelity.design import DESIGN_FORMAT, save_design
-    from highfidelity.generate import run_design
-    from highfidelity.simulate import SolverSettings
+    from highfidelity.runs.dataset import load_dataset
+    from highfidelity.runs.design import DESIGN_FORMAT, save_design
+    from highfidelity.runs.generate import run_design
+    from highfidelity.solver.runner import SolverSettings
 
     settings = settings if settings is not None else SolverSettings()
     run_dir = Path(runs_dir) / _run_key(vehicle, cases, settings)
@@ -251,7 +251,7 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         Anything with ``predict(x, warn=False)`` and ``predict_members(x, warn=False)``
         returning ``"peak_stress_mpa"`` (n, ns) resp. (K, n, ns), and ``sections_m``
         (a :class:`surrogate.model.SurrogateModel`).
-    dataset : highfidelity.dataset.Dataset
+    dataset : highfidelity.runs.dataset.Dataset
         The solver's runs of the spot-check cases.
     labels, z : optional
         Per case (in the dataset's ``case_id`` order of the design) its label and its
@@ -529,7 +529,7 @@ def _cluster(scheduler: str | None, workers: int | None, needed: bool):
     if not needed:
         yield None
         return
-    from highfidelity.generate import _open_client
+    from highfidelity.runs.generate import _open_client
 
     with _open_client(None, workers) as (client, _k, _desc):
         yield client.scheduler.address
@@ -646,7 +646,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
     out : output directory: ``validation.json``, ``runs/`` (the solver runs) and figures
     tolerances : :class:`Tolerances` of the verdict
     life_settings : S–N/Goodman settings of the life error (peak definition)
-    settings : :class:`highfidelity.simulate.SolverSettings` (default: production — the
+    settings : :class:`highfidelity.solver.runner.SolverSettings` (default: production — the
         ones the shipped surrogates were trained on)
     progress : draw the Dask runs' progress bars on stderr
     models : already loaded surrogates by vehicle (instead of ``model_dir``)
@@ -660,7 +660,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
         ``coverage`` (over all cases), ``passed`` (every vehicle passed); per vehicle the
         full :func:`compare` result; the tolerances, definitions and settings.
     """
-    from highfidelity.simulate import SolverSettings
+    from highfidelity.solver.runner import SolverSettings
 
     from .life import load_models
 
@@ -708,7 +708,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
                         spot_checks_per_vehicle=spot_checks, settings=settings)
     summary["figures"] = figs
     summary["wall_s"] = round(time.perf_counter() - t0, 3)
-    from highfidelity.dataset import atomic_write_text
+    from highfidelity.runs.dataset import atomic_write_text
 
     path = atomic_write_text(out / VALIDATION_FILE, json.dumps(summary, indent=2, allow_nan=False))
     summary["validation_file"] = str(path)

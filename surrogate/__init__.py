@@ -7,7 +7,9 @@ Pipeline, one module each: :mod:`~surrogate.targets` (what is learnt) →
 :mod:`~surrogate.baselines`, :mod:`~surrogate.metrics`, :mod:`~surrogate.conformal` (the
 calibrated interval) and :mod:`~surrogate.distill` (the student network)) →
 :mod:`~surrogate.model` / :mod:`~surrogate.model_io` (the saved model the reliability
-layer loads and serves with numpy alone).
+layer loads and serves with numpy alone) → :mod:`~surrogate.prediction` (``frog predict``'s
+answer).  The command layer is :mod:`~surrogate.cli` (``train-surrogate``, ``frog predict``);
+the package imports :mod:`highfidelity` (datasets, inputs, rainflow), never :mod:`reliability`.
 
 The names below — and the Python API, :func:`surrogate.predict_stress` (README "Python
 API") — are imported on first use (PEP 562), so that ``import surrogate.cli`` (``frog

@@ -94,7 +94,7 @@ def _cmd_train(args) -> int:
 
     import optuna
 
-    from highfidelity.dataset import load_dataset
+    from highfidelity.runs.dataset import load_dataset
 
     from .model_io import save_model
     from .pipeline import train_surrogate
@@ -151,7 +151,7 @@ def _cmd_train(args) -> int:
     report = {"format": json_format("train-surrogate"), **result.report}
     report["model_dir"] = str(out)
     report["figures"] = plot_training(result, out)
-    from highfidelity.dataset import atomic_write_text
+    from highfidelity.runs.dataset import atomic_write_text
 
     atomic_write_text(out / "report.json", json.dumps(report, indent=2, allow_nan=False))
     if args.json:

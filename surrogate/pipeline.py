@@ -141,7 +141,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
 
     Parameters
     ----------
-    train, test : highfidelity.dataset.Dataset
+    train, test : highfidelity.runs.dataset.Dataset
         Training runs and held-out test runs (``test=None``: hold out 20 % of ``train``).
     trials : int
         optuna trials (0: use ``config`` untuned).

@@ -10,7 +10,7 @@ Two targets per section (all sections at once, in the dataset's ``sections_m`` o
     ``cycle_definition = "rainflow"``): ``S_eq = (b/k) lg Σ nᵢ 10^(k Sᵢ/b)`` over the cycles
     with ``Sᵢ ≥`` the omission level, ``Sᵢ`` the cycle's peak (mean + range/2) or its range,
     b the S–N slope and k the Goodman factor — computed by
-    :func:`highfidelity.rainflow.damage_equivalent_stress`, the same function the life
+    :func:`highfidelity.track.rainflow.damage_equivalent_stress`, the same function the life
     model uses.  Because S_eq depends on (b, k, amplitude, omission level), those values
     are part of the model: :class:`TargetSettings` is saved in the model's metadata and the
     reliability layer must check it against its own life settings.
@@ -123,14 +123,14 @@ def equivalent_stress_targets(cycles, settings: TargetSettings | None = None) ->
     ----------
     cycles : list
         Per case, per section ``(ranges, means, counts)`` arrays (MPa), as
-        :attr:`highfidelity.dataset.Dataset.cycles`.
+        :attr:`highfidelity.runs.dataset.Dataset.cycles`.
     settings : TargetSettings, optional
 
     Returns
     -------
     ndarray, shape (n_cases, n_sections)
     """
-    from highfidelity.rainflow import damage_equivalent_stress  # numba: only when training
+    from highfidelity.track.rainflow import damage_equivalent_stress  # numba: only when training
 
     st = settings or TargetSettings()
     n = len(cycles)

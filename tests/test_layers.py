@@ -104,15 +104,18 @@ def test_the_module_graph_has_no_cycle():
     assert _cycles(_without_parents(GRAPH)) == []
 
 
+def _node(module: str) -> str:
+    """A module's node in the package graph: its subpackage (``highfidelity.solver``), or the
+    module itself at a package's top (``highfidelity.params``, ``surrogate.model``)."""
+    return ".".join(module.split(".")[:2])
+
+
 def test_the_package_graph_has_no_cycle():
-    """Between subpackages (``highfidelity.cli``, ``surrogate``, …) the imports point one way."""
-    def pkg(m):
-        parts = m.split(".")
-        return ".".join(parts[:2]) if len(parts) > 2 or (MODULES[m].name == "__init__.py"
-                                                          and len(parts) == 2) else parts[0]
+    """Between subpackages (``highfidelity.solver``, ``highfidelity.cli``, …) and top-level
+    modules the imports point one way."""
     graph: dict[str, set[str]] = {}
     for v, ws in _without_parents(GRAPH).items():
-        graph.setdefault(pkg(v), set()).update(pkg(w) for w in ws if pkg(w) != pkg(v))
+        graph.setdefault(_node(v), set()).update(_node(w) for w in ws if _node(w) != _node(v))
     assert _cycles(graph) == []
 
 

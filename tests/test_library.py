@@ -307,7 +307,7 @@ def test_quiet_and_verbose_on_every_subcommand():
 
 
 def test_generate_prints_its_result_and_no_info_lines(tmp_path):
-    from highfidelity.design import make_design, save_design
+    from highfidelity.runs.design import make_design, save_design
 
     save_design(make_design("freight", 2, method="lhs", seed=4), tmp_path / "d.parquet")
     (tmp_path / "short.toml").write_text(

@@ -24,9 +24,9 @@ from hypothesis import strategies as st
 
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 from highfidelity.params import ParameterError
-from highfidelity.point_rail import PointRailGeometry
-from highfidelity.turnout import RAIL_NAMES, Turnout
-from highfidelity.vehicle import Vehicle
+from highfidelity.geometry.point_rail import PointRailGeometry
+from highfidelity.geometry.turnout import RAIL_NAMES, Turnout
+from highfidelity.vehicle.model import Vehicle
 from reliability.cli import main
 from reliability.sn import LifeSettings
 
@@ -416,7 +416,7 @@ def test_solver_ranges_cover_every_setting():
     """Every numeric setting has its range here; the one word-valued setting,
     contact_model, is refused with the allowed names."""
     from highfidelity.params import ParameterError
-    from highfidelity.simulate import CONTACT_MODELS, SolverSettings
+    from highfidelity.solver.runner import CONTACT_MODELS, SolverSettings
 
     assert set(SOLVER_RANGES) == {f.name for f in dataclasses.fields(SolverSettings)} - {"contact_model"}
     with pytest.raises(ParameterError, match="settings.contact_model: 'profil' is not one of") as exc:

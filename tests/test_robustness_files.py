@@ -36,15 +36,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from highfidelity.dataset import atomic_write_text, load_dataset, write_dataset
-from highfidelity.design import load_design, make_design, save_design
+from highfidelity.runs.dataset import atomic_write_text, load_dataset, write_dataset
+from highfidelity.runs.design import load_design, make_design, save_design
 from highfidelity.digest import with_digest
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
-from highfidelity.passage import PASSAGE_FORMAT, Passage
-from highfidelity.point_rail import PointRailGeometry
-from highfidelity.turnout import Turnout
-from highfidelity.vehicle import vehicle_by_name
+from highfidelity.solver.passage import PASSAGE_FORMAT, Passage
+from highfidelity.geometry.point_rail import PointRailGeometry
+from highfidelity.geometry.turnout import Turnout
+from highfidelity.vehicle.model import vehicle_by_name
 
 REPO = Path(__file__).resolve().parents[1]
 SECTIONS = [0.3, 0.6, 0.9]
@@ -188,7 +188,7 @@ def _l_report(d: Path):
 
 
 def _w_part(d: Path, version: str):
-    from highfidelity.generate import _write_ok_part
+    from highfidelity.runs.generate import _write_ok_part
 
     (d / "parts").mkdir(exist_ok=True)
     row = {"case_id": 3, **{n: 1.0 for n in INPUT_NAMES}, "peak_stress_mpa": [1.0 if version == "A" else 2.0],
@@ -199,7 +199,7 @@ def _w_part(d: Path, version: str):
 
 
 def _l_part(d: Path):
-    from highfidelity.generate import _read_ok_part, _scan_parts
+    from highfidelity.runs.generate import _read_ok_part, _scan_parts
 
     ok, _ = _scan_parts(d / "parts")
     if 3 not in ok:
@@ -330,7 +330,7 @@ def test_no_writer_writes_in_place():
                 re.compile(r"save_file\(\s*\w+\s*,\s*([^,]+)")]
     offenders, seen = [], 0
     for pkg in ("highfidelity", "surrogate", "reliability"):
-        for src in sorted((REPO / pkg).glob("*.py")):
+        for src in sorted((REPO / pkg).rglob("*.py")):
             for i, line in enumerate(src.read_text().splitlines(), 1):
                 code = line.split("#")[0]
                 for pat in patterns:
@@ -468,7 +468,7 @@ def test_model_non_finite_weights_refused(saved_model):
     saved by hand, or an edited file)."""
     from safetensors.numpy import load_file, save_file
 
-    from highfidelity.dataset import sha256_file
+    from highfidelity.runs.dataset import sha256_file
     from surrogate.model_io import METADATA_FILE, WEIGHTS_FILE, load_model
 
     t = load_file(str(saved_model / WEIGHTS_FILE))
@@ -489,7 +489,7 @@ def test_no_code_path_unpickles():
     np_load = re.compile(r"np\.load\(")
     offenders = []
     for pkg in ("highfidelity", "surrogate", "reliability"):
-        for src in sorted((REPO / pkg).glob("*.py")):
+        for src in sorted((REPO / pkg).rglob("*.py")):
             for i, line in enumerate(src.read_text().splitlines(), 1):
                 code = line.split("#")[0]
                 if bad.search(code) or (np_load.search(code) and "allow_pickle=False" not in code):

@@ -29,12 +29,12 @@ import numpy as np
 import pytest
 
 from highfidelity.case import Case, nominal_inputs
-from highfidelity.dataset import load_dataset
-from highfidelity.design import save_design
-from highfidelity.generate import run_case, run_design
+from highfidelity.runs.dataset import load_dataset
+from highfidelity.runs.design import save_design
+from highfidelity.runs.generate import run_case, run_design
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
-from highfidelity.simulate import SimulationError, Solver, SolverSettings
-from highfidelity.turnout import Turnout
+from highfidelity.solver.runner import SimulationError, Solver, SolverSettings
+from highfidelity.geometry.turnout import Turnout
 
 ULTIMATE_STRENGTH_MPA = 1180.0  # U75V rail steel (reliability.sn.LifeSettings default)
 TURNOUT_JSON = json.dumps(Turnout.default().to_dict(), sort_keys=True)

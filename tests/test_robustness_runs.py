@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from highfidelity.dataset import load_dataset
-from highfidelity.design import load_design, make_design, save_design
-from highfidelity.generate import PARTS_DIR
+from highfidelity.runs.dataset import load_dataset
+from highfidelity.runs.design import load_design, make_design, save_design
+from highfidelity.runs.generate import PARTS_DIR
 from highfidelity.inputs import INPUT_NAMES
 from reliability.cli import main
 
@@ -78,7 +78,7 @@ def test_sigint_in_the_client_then_rerun_completes(tmp_path, monkeypatch, capsys
     """A real SIGINT (``signal.raise_signal``) arrives in the client right after the 2nd
     part is written: ``frog generate`` answers one line and exit code 130, the parts so
     far stay, and the same command again completes with every case exactly once."""
-    import highfidelity.generate as gen
+    import highfidelity.runs.generate as gen
 
     design, settings, out = _setup(tmp_path)
     argv = ["generate", "--design", str(design), "--out", str(out), "--settings", str(settings),

@@ -1,5 +1,5 @@
 """``frog design``: a space-filling design of cases over the random inputs
-(:mod:`highfidelity.design` makes and writes it; this module parses and prints).
+(:mod:`highfidelity.runs.design` makes and writes it; this module parses and prints).
 
 Command layer: imports the library and :mod:`.program`.
 """
@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..design import design_coverage, make_design, save_design
 from ..inputs import TRUNCATION_SIGMA
+from ..runs.design import design_coverage, make_design, save_design
 from .program import json_format, print_json
 
 __all__ = ["register"]

@@ -1,5 +1,5 @@
 """``frog generate``: run the solver over a design on Dask and write the dataset
-(:func:`highfidelity.generate.run_design` does the work; this module parses and prints).
+(:func:`highfidelity.runs.generate.run_design` does the work; this module parses and prints).
 
 Command layer: imports the library and :mod:`.program`.
 """
@@ -10,8 +10,8 @@ import logging
 import shlex
 import sys
 
-from ..generate import load_settings, run_design
-from ..turnout import load_turnout
+from ..geometry.turnout import load_turnout
+from ..runs.generate import load_settings, run_design
 from .program import json_format, print_json, show_progress
 
 __all__ = ["register"]

@@ -10,8 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from ..geometry.turnout import load_turnout
 from ..params import ParameterError
-from ..turnout import load_turnout
 from .program import (add_contact_model_arg, add_turnout_arg, add_vehicle_args, json_format,
                       parse_sets, print_json)
 
@@ -20,8 +20,8 @@ __all__ = ["register"]
 
 # ---------------------------------------------------------------------- track --
 def _cmd_track(args) -> int:
-    from ..static import track_summary
-    from ..track import build_track
+    from ..track.assembly import build_track
+    from ..track.static import track_summary
 
     track = build_track(load_turnout(args.turnout))
     summary = {"format": json_format("track"), **track_summary(track)}
@@ -40,11 +40,11 @@ def _cmd_track(args) -> int:
 
 # --------------------------------------------------------------------- static --
 def _cmd_static(args) -> int:
-    from ..static import static_check
-    from ..track import build_track
+    from ..track.assembly import build_track
+    from ..track.static import static_check
 
+    from ..geometry.turnout import RAIL_NAMES
     from ..params import check_number
-    from ..turnout import RAIL_NAMES
 
     if args.load_kn is not None and args.vehicle is not None:
         raise ParameterError("static: give either --load-kn or --vehicle, not both")
@@ -63,7 +63,7 @@ def _cmd_static(args) -> int:
     check_number("--position-m", args.position_m, float(x_rail[0]), float(x_rail[-1]))
     kwargs = {}
     if args.vehicle is not None:
-        from ..vehicle import vehicle_by_name
+        from ..vehicle.model import vehicle_by_name
 
         v = vehicle_by_name(args.vehicle)
         offsets = v.axle_offsets_m() - v.axle_offsets_m()[0]  # leading axle at the position
@@ -80,7 +80,7 @@ def _cmd_static(args) -> int:
 
         out_dir = Path(args.out)
         out_dir.mkdir(parents=True, exist_ok=True)
-        from ..dataset import atomic_write_text
+        from ..runs.dataset import atomic_write_text
 
         atomic_write_text(out_dir / "static.json", json.dumps(out, indent=2))
         out["figure"] = str(plot_static(result, out_dir / "static.png"))
@@ -102,7 +102,7 @@ def _cmd_simulate(args) -> int:
     import time
 
     from ..case import Case
-    from ..simulate import SimulationError, SolverSettings, simulate
+    from ..solver.runner import SimulationError, SolverSettings, simulate
 
     sets = parse_sets(args.set)
     if args.speed_kmh is not None:
@@ -126,7 +126,7 @@ def _cmd_simulate(args) -> int:
 
     summary["passage_file"] = str(passage.save(out_dir / "passage.npz"))
     summary["figures"] = plot_passage(passage, out_dir)
-    from ..dataset import atomic_write_text
+    from ..runs.dataset import atomic_write_text
 
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2))
     if args.json:
@@ -148,7 +148,7 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_geometry(args) -> int:
-    from ..frog_geometry import frog_geometry
+    from ..contact.frog_geometry import frog_geometry
 
     turnout = load_turnout(args.turnout)
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{args.vehicle}"

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from highfidelity.cli import print_json, progress_bar
-from highfidelity.vehicle import VEHICLE_NAMES
+from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from ..report import (DEFAULT_OUT, DEFAULT_SAMPLES, DEFAULT_VALIDATION, REPORT_TARGET_YEARS,
                       build_report)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from highfidelity.beam import (
+from highfidelity.track.beam import (
     consistent_mass_matrix,
     hermite_shape,
     hermite_shape_dx,

@@ -1,4 +1,4 @@
-"""Tests of highfidelity.contact: Hertz normal contact, Kalker's coefficients, FASTSIM.
+"""Tests of highfidelity.contact.laws: Hertz normal contact, Kalker's coefficients, FASTSIM.
 
 Every physics test names its independent reference in its docstring.
 """
@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from highfidelity.contact import (
+from highfidelity.contact.laws import (
     FASTSIM_NX,
     FASTSIM_NY,
     CreepForces,

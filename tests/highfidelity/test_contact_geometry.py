@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from highfidelity.frog_geometry import frog_geometry
-from highfidelity.turnout import Turnout
+from highfidelity.contact.frog_geometry import frog_geometry
+from highfidelity.geometry.turnout import Turnout
 
 DRAWING = Path(__file__).parents[2] / "highfidelity/data/point_rail.toml"
 
@@ -43,8 +43,8 @@ def test_profile_passage_runs_and_reports_its_diagnostics():
     """A full nominal passage in the profile model: the static start carries the weight
     (8 wheel loads sum to M g) and the diagnostics are there."""
     from highfidelity.case import Case
-    from highfidelity.simulate import SolverSettings, simulate
-    from highfidelity.vehicle import vehicle_by_name
+    from highfidelity.solver.runner import SolverSettings, simulate
+    from highfidelity.vehicle.model import vehicle_by_name
 
     t = Turnout(point_geometry_path=str(DRAWING))
     p = simulate(Case.nominal("freight"), t, SolverSettings(contact_model="profile"))
@@ -66,8 +66,8 @@ def test_dip_gives_jenkins_p2_force():
     import math
 
     from highfidelity.case import Case
-    from highfidelity.simulate import Solver
-    from highfidelity.track import static_solve
+    from highfidelity.solver.runner import Solver
+    from highfidelity.track.assembly import static_solve
 
     x0, ramp, alpha = 12.0, 1.0, 0.0025
     dip = (np.array([x0 - ramp, x0, x0 + ramp]), np.array([0.0, alpha * ramp, 0.0]))
@@ -92,9 +92,9 @@ def test_static_wheel_on_plain_track_has_hertz_approach():
     """A wheel pressed on the rail: the table's Hertz constant equals the closed form for
     the wheel's rolling radius and the rail's R300 crown (Johnson 1985, eq. 4.39) at the
     centred contact, and the static equilibrium's approach is (P/c)^(2/3)."""
-    from highfidelity.contact import hertz_constants
-    from highfidelity.simulate import Solver
-    from highfidelity.vehicle import vehicle_by_name
+    from highfidelity.contact.laws import hertz_constants
+    from highfidelity.solver.runner import Solver
+    from highfidelity.vehicle.model import vehicle_by_name
 
     s = Solver("passenger")
     v = vehicle_by_name("passenger")

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from highfidelity.case import Case
-from highfidelity.simulate import Solver, SolverSettings
-from highfidelity.turnout import Turnout
+from highfidelity.solver.runner import Solver, SolverSettings
+from highfidelity.geometry.turnout import Turnout
 
 DT_TOL = 0.005
 MESH_TOL = 0.03

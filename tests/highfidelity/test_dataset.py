@@ -11,17 +11,17 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from highfidelity.dataset import (DIAGNOSTIC_COLUMNS, 
+from highfidelity.runs.dataset import (DIAGNOSTIC_COLUMNS, 
     CASES_FILE, DATASET_FORMAT, FAILURES_FILE, MANIFEST_FILE, load_dataset, sha256_file, write_dataset,
 )
-from highfidelity.design import make_design
+from highfidelity.runs.design import make_design
 from highfidelity.digest import with_digest
-from highfidelity.generate import run_case
+from highfidelity.runs.generate import run_case
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
-from highfidelity.simulate import SolverSettings
-from highfidelity.turnout import Turnout
-from highfidelity.vehicle import vehicle_by_name
+from highfidelity.solver.runner import SolverSettings
+from highfidelity.geometry.turnout import Turnout
+from highfidelity.vehicle.model import vehicle_by_name
 
 SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 ROW_KEYS = ("case_id", *INPUT_NAMES, "peak_stress_mpa", "min_stress_mpa", "cycles_ranges_mpa",

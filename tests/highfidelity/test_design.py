@@ -12,7 +12,7 @@ import pytest
 from scipy import stats
 
 from highfidelity.case import nominal_inputs
-from highfidelity.design import (
+from highfidelity.runs.design import (
     design_bounds, design_coverage, load_design, make_design, save_design,
 )
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import highfidelity
-from highfidelity.dataset import load_dataset
+from highfidelity.runs.dataset import load_dataset
 from highfidelity.digest import SOLVER_DIGEST_KEY, main, restamp
 from highfidelity.params import ParameterError
 

@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from highfidelity.case import Case
-from highfidelity.dataset import load_dataset
-from highfidelity.design import make_design, save_design
-from highfidelity.generate import PARTS_DIR, load_settings, run_design
+from highfidelity.runs.dataset import load_dataset
+from highfidelity.runs.design import make_design, save_design
+from highfidelity.runs.generate import PARTS_DIR, load_settings, run_design
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
-from highfidelity.simulate import Solver, SolverSettings
+from highfidelity.solver.runner import Solver, SolverSettings
 
 SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 SHORT_TOML = "[settings]\nlead_start_m = -1.0\ntrail_end_m = 0.0\nhistory_length_m = 1.0\n"
@@ -45,7 +45,7 @@ def _part_ids(out):
 
 
 def _check_complete(out, design_path):
-    from highfidelity.design import load_design
+    from highfidelity.runs.design import load_design
 
     df, _ = load_design(design_path)
     ds = load_dataset(out)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from highfidelity.integrator import ZHAI_PHI, ZHAI_PSI, integrate_linear
+from highfidelity.solver.integrator import ZHAI_PHI, ZHAI_PSI, integrate_linear
 
 
 def amplification_matrix(omega_dt, psi=ZHAI_PSI, phi=ZHAI_PHI):

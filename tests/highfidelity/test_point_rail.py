@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from highfidelity.params import ParameterError
-from highfidelity.point_rail import TABLE_FIELDS, PointRailGeometry
-from highfidelity.sections import SECTION_FIELDS, chn60, chn60_outline
+from highfidelity.geometry.point_rail import TABLE_FIELDS, PointRailGeometry
+from highfidelity.geometry.sections import SECTION_FIELDS, chn60, chn60_outline
 
 
 ESTIMATE = Path(__file__).parents[2] / "highfidelity" / "data" / "point_rail_estimate.toml"

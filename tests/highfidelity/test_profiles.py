@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from highfidelity.contact_geometry import GRID_Y_M, rail_heads_at, tabulate_rail
-from highfidelity.frog_geometry import equivalent_conicity
+from highfidelity.contact.tables import GRID_Y_M, rail_heads_at, tabulate_rail
+from highfidelity.contact.frog_geometry import equivalent_conicity
 from highfidelity.params import ParameterError
-from highfidelity.point_rail import PointRailGeometry
-from highfidelity.profiles import (
+from highfidelity.geometry.point_rail import PointRailGeometry
+from highfidelity.geometry.profiles import (
     LMA_DIMENSIONS_MM, RailHead, WheelProfile, flange_dimensions_mm, reconstruct_wheel,
     wheel_profile,
 )
@@ -40,7 +40,7 @@ def test_packaged_wheels_have_the_published_flange(name):
 
 
 def test_packaged_csv_is_what_the_reconstruction_writes():
-    """The data file and the generator agree (regenerate: python -m highfidelity.profiles)."""
+    """The data file and the generator agree (regenerate: python -m highfidelity.geometry.profiles)."""
     pts = reconstruct_wheel(LMA_DIMENSIONS_MM)
     w = wheel_profile("lma")
     assert np.allclose(w.s_m, pts[:, 0], atol=1e-7) and np.allclose(w.h_m, pts[:, 1], atol=1e-8)

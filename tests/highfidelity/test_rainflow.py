@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from highfidelity.params import ParameterError
-from highfidelity.rainflow import rainflow, rainflow_sections, turning_points
+from highfidelity.track.rainflow import rainflow, rainflow_sections, turning_points
 
 
 # --- naive pure-Python twins ------------------------------------------------------------

@@ -14,7 +14,7 @@ from summation order, FMA), exact section and ±1 recording step on times and po
 import pytest
 
 from highfidelity.case import Case
-from highfidelity.simulate import simulate
+from highfidelity.solver.runner import simulate
 
 PINS = {
     "passenger": dict(max_peak_stress_mpa=66.225, critical_section_m=1.15,

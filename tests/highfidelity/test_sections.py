@@ -9,7 +9,7 @@ from matplotlib.path import Path as MplPath
 from scipy.integrate import quad
 
 from highfidelity.params import ParameterError
-from highfidelity.sections import (
+from highfidelity.geometry.sections import (
     CHN60_PUBLISHED,
     SECTION_FIELDS,
     build_chn60_outline,

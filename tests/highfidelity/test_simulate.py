@@ -6,9 +6,9 @@ import pytest
 
 from highfidelity.case import Case
 from highfidelity.params import ParameterError
-from highfidelity.passage import Passage
-from highfidelity.simulate import SimulationError, Solver, SolverSettings
-from highfidelity.vehicle import GRAVITY_M_PER_S2, build_vehicle_model
+from highfidelity.solver.passage import Passage
+from highfidelity.solver.runner import SimulationError, Solver, SolverSettings
+from highfidelity.vehicle.model import GRAVITY_M_PER_S2, build_vehicle_model
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +64,8 @@ def test_passage_is_plausible_and_reproducible(solvers, passages, veh):
     same case gives bit-identical peaks."""
     p = passages[veh]
     s = solvers[veh]
-    from highfidelity.track import support_stiffness_per_m
-    from highfidelity.sections import chn60
+    from highfidelity.track.assembly import support_stiffness_per_m
+    from highfidelity.geometry.sections import chn60
 
     sec = chn60()
     k_v, _ = support_stiffness_per_m(s.turnout)

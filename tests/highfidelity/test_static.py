@@ -8,10 +8,10 @@ import pytest
 from scipy.integrate import quad
 
 from highfidelity.params import ParameterError
-from highfidelity.sections import chn60
-from highfidelity.static import static_check, track_summary
-from highfidelity.track import build_track, support_stiffness_per_m
-from highfidelity.turnout import Turnout
+from highfidelity.geometry.sections import chn60
+from highfidelity.track.static import static_check, track_summary
+from highfidelity.track.assembly import build_track, support_stiffness_per_m
+from highfidelity.geometry.turnout import Turnout
 
 P = 100e3  # N
 

@@ -4,17 +4,17 @@ numba kernel against a naive twin."""
 import numpy as np
 import pytest
 
-from highfidelity.beam import shear_parameter, stiffness_matrix
+from highfidelity.track.beam import shear_parameter, stiffness_matrix
 from highfidelity.params import ParameterError
-from highfidelity.point_rail import PointRailGeometry
-from highfidelity.stress import (
+from highfidelity.geometry.point_rail import PointRailGeometry
+from highfidelity.track.stress import (
     build_stress_recovery,
     recover_stress,
     section_coefficients,
     stress_history,
 )
-from highfidelity.track import build_track
-from highfidelity.turnout import Turnout
+from highfidelity.track.assembly import build_track
+from highfidelity.geometry.turnout import Turnout
 
 E = 214e9
 G = E / 2.6
@@ -167,10 +167,10 @@ def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
     node sits under the load (exact nodal loading), within 0.05 %."""
     import dataclasses
 
-    from highfidelity.point_rail import PointRailGeometry
-    from highfidelity.stress import build_point_rail_sections, fixed_end_moment
-    from highfidelity.track import build_track, static_solve
-    from highfidelity.turnout import Turnout
+    from highfidelity.geometry.point_rail import PointRailGeometry
+    from highfidelity.track.stress import build_point_rail_sections, fixed_end_moment
+    from highfidelity.track.assembly import build_track, static_solve
+    from highfidelity.geometry.turnout import Turnout
 
     t = Turnout.default()
     coarse, fine = build_track(t), build_track(dataclasses.replace(t, elements_per_span=8))

@@ -6,9 +6,9 @@ import pytest
 import scipy.sparse.linalg as spla
 
 from highfidelity.params import ParameterError
-from highfidelity.point_rail import PointRailGeometry
-from highfidelity.sections import chn60
-from highfidelity.track import (
+from highfidelity.geometry.point_rail import PointRailGeometry
+from highfidelity.geometry.sections import chn60
+from highfidelity.track.assembly import (
     build_track,
     gravity_force,
     hetenyi_end_stiffness,
@@ -16,7 +16,7 @@ from highfidelity.track import (
     static_solve,
     support_stiffness_per_m,
 )
-from highfidelity.turnout import Turnout
+from highfidelity.geometry.turnout import Turnout
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import math
 import pytest
 
 from highfidelity.params import ParameterError
-from highfidelity.track import build_track
-from highfidelity.turnout import Turnout
+from highfidelity.track.assembly import build_track
+from highfidelity.geometry.turnout import Turnout
 
 
 def test_default_is_table_1():

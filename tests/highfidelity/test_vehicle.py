@@ -4,7 +4,7 @@ import pytest
 
 from highfidelity.case import Case, nominal_inputs
 from highfidelity.params import ParameterError
-from highfidelity.vehicle import N_DOF, Vehicle, build_vehicle_model, vehicle_by_name
+from highfidelity.vehicle.model import N_DOF, Vehicle, build_vehicle_model, vehicle_by_name
 
 
 @pytest.mark.parametrize("name", ["passenger", "freight"])

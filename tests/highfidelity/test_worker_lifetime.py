@@ -1,7 +1,7 @@
-"""Local Dask workers die with their driver (highfidelity/worker_lifetime.py).
+"""Local Dask workers die with their driver (highfidelity/runs/worker_lifetime.py).
 
 A driver process opens the same local cluster ``frog generate`` opens
-(``highfidelity.generate._open_client``), gives each worker a case that holds the GIL
+(``highfidelity.runs.generate._open_client``), gives each worker a case that holds the GIL
 (as a numba passage does), prints the workers' pids and waits; ``kill -9`` of the driver
 alone must end every worker within seconds.  Without :class:`DieWithDriver` this test
 fails: distributed's own parent watch is a thread that needs the GIL, so the workers go
@@ -16,11 +16,11 @@ import subprocess
 import sys
 import time
 
-from highfidelity.worker_lifetime import watch_parent
+from highfidelity.runs.worker_lifetime import watch_parent
 
 DRIVER = r"""
 import os, sys, time
-from highfidelity.generate import _open_client
+from highfidelity.runs.generate import _open_client
 
 def busy(i):
     # a case that holds the GIL for minutes, as a numba passage holds it for its run:

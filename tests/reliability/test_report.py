@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from highfidelity.dataset import load_dataset, write_dataset
+from highfidelity.runs.dataset import load_dataset, write_dataset
 from highfidelity.inputs import INPUT_NAMES
-from highfidelity.simulate import SolverSettings
+from highfidelity.solver.runner import SolverSettings
 from reliability.distributions import InputDistribution
 from reliability.life import life_query
 from reliability.report import REPORT_TARGET_YEARS, build_report, resolve_pointer

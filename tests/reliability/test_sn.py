@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from highfidelity.params import ParameterError
-from highfidelity.rainflow import rainflow_sections
+from highfidelity.track.rainflow import rainflow_sections
 from reliability.sn import (
     LifeSettings,
     TrafficMix,

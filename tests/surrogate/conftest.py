@@ -1,6 +1,6 @@
 import pytest
 
-from highfidelity.dataset import load_dataset
+from highfidelity.runs.dataset import load_dataset
 
 from .synthetic import write_synthetic_dataset
 

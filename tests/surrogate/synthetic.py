@@ -3,7 +3,7 @@
 :func:`analytic_stress` is a smooth, known multi-output function of the 7 inputs in their
 natural units — a stand-in for the solver whose exact values the network must reproduce.
 :func:`write_synthetic_dataset` writes it in the real dataset format (Parquet + manifest,
-through :func:`highfidelity.dataset.write_dataset`), with a few rainflow cycles per section
+through :func:`highfidelity.runs.dataset.write_dataset`), with a few rainflow cycles per section
 derived from the same function, so the whole train-surrogate pipeline can run in seconds.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from highfidelity.case import nominal_inputs
-from highfidelity.dataset import write_dataset
+from highfidelity.runs.dataset import write_dataset
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 
 VEHICLE = "freight"

@@ -76,7 +76,7 @@ def test_corrupted_files_refused(saved):
 
 
 def _rewrite_weights(saved, payload: bytes):
-    from highfidelity.dataset import sha256_file
+    from highfidelity.runs.dataset import sha256_file
 
     (saved / WEIGHTS_FILE).write_bytes(payload)
     meta = json.loads((saved / METADATA_FILE).read_text())
@@ -255,7 +255,7 @@ def test_tampered_calibration_is_refused(saved):
 def test_missing_student_tensor_is_refused(saved):
     from safetensors.numpy import load_file, save_file
 
-    from highfidelity.dataset import sha256_file
+    from highfidelity.runs.dataset import sha256_file
 
     t = load_file(str(saved / WEIGHTS_FILE))
     del t["student.layer0.weight"]

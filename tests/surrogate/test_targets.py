@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from highfidelity.params import ParameterError
-from highfidelity.rainflow import damage_equivalent_stress
+from highfidelity.track.rainflow import damage_equivalent_stress
 from surrogate.targets import (DEFAULT_GOODMAN_FACTOR, DEFAULT_SN_B_MPA, TargetSettings,
                                equivalent_stress_targets)
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from highfidelity.dataset import load_dataset
+from highfidelity.runs.dataset import load_dataset
 from highfidelity.params import ParameterError
 from surrogate.pipeline import train_surrogate
 from surrogate.train import TrainConfig, split_indices

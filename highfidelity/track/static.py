@@ -1,7 +1,7 @@
 """Static wheel loads on the frog's track model: what ``frog static`` and ``frog track``
 report (deflection along each rail, rail-bottom stress along the loaded rail).
 
-Rail-bottom stress at the output sections follows DESIGN §3.4 (:mod:`highfidelity.stress`).
+Rail-bottom stress at the output sections follows DESIGN §3.4 (:mod:`highfidelity.track.stress`).
 For a static load that lies *inside* an element the element's end forces are
 ``K̃u − P·N(ξ)`` (the element's own load is not a nodal force), so the two nodes of that
 element are corrected by the work-equivalent load ``P·N(ξ)``; at the load point itself the
@@ -15,10 +15,10 @@ from typing import Sequence
 
 import numpy as np
 
+from ..params import ParameterError, check_number
+from .assembly import TrackModel, static_solve
 from .beam import hermite_shape, stiffness_matrix
-from .params import ParameterError, check_number
 from .stress import build_stress_recovery
-from .track import TrackModel, static_solve
 
 __all__ = ["StaticResult", "static_check", "track_summary"]
 

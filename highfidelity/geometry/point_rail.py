@@ -15,12 +15,12 @@ engineer replaces them with drawing values; :meth:`PointRailGeometry.from_file` 
 the file and answers a bad one with a one-line :class:`~highfidelity.params.ParameterError`.
 
 The section at ``x`` is the base outline cut by half-planes (Sutherland–Hodgman,
-:func:`highfidelity.sections.clip_outline`)::
+:func:`highfidelity.geometry.sections.clip_outline`)::
 
     upper part (z >= head_planing_bottom_z_m):  |y| <= head_width/2,  z <= H - head_cut
     lower part (z <  head_planing_bottom_z_m):  |y| <= foot_width/2
 
-and its properties come from :func:`highfidelity.sections.polygon_properties`.
+and its properties come from :func:`highfidelity.geometry.sections.polygon_properties`.
 Assumptions: the planing is symmetric about the rail axis (so the section stays symmetric
 and its principal axes stay horizontal/vertical); the planed top is flat for the section
 properties (the few-mm crown lost is negligible) while the contact crown radius is its own
@@ -40,7 +40,7 @@ from typing import Any, Mapping
 import numpy as np
 import tomli_w
 
-from .params import ParameterError, atomic_write_text, check_number, did_you_mean
+from ..params import ParameterError, atomic_write_text, check_number, did_you_mean
 from .sections import (
     SECTION_FIELDS,
     SectionProperties,

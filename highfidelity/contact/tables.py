@@ -12,7 +12,7 @@ tables hold, for a rigid wheelset at its reference height:
 * the Hertz constants (exact, from the rolling radius and both transverse curvatures)
   and Kalker's coefficients of the contact ellipse.
 
-The kernel (:func:`highfidelity.integrator.contact_forces`) interpolates them bilinearly:
+The kernel (:func:`highfidelity.solver.integrator.contact_forces`) interpolates them bilinearly:
 creepages, the normal direction and the rolling radius come from the tables, not from a
 cone.  The gap is a minimum of continuous functions, so it is continuous in x and y: no
 step where a rail starts or the table changes; where the contact point jumps (tread to
@@ -21,7 +21,7 @@ jump with it, as they physically do.
 
 Modelling assumptions (stated here, where they are made):
 
-* Wheel profiles from :mod:`highfidelity.profiles` (LMA for the CRH2, LM for the C70, or
+* Wheel profiles from :mod:`highfidelity.geometry.profiles` (LMA for the CRH2, LM for the C70, or
   the cone option); rail heads: CHN60 for the plain and wing rails, the planed and
   lowered CHN60 head for the point rail.  All rails vertical (no 1:40 cant in the frog
   area) *(assumption)*.
@@ -49,12 +49,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import hertz_constants, kalker_coefficients
-from .integrator import CONTACT_PROFILE, ContactArrays
-from .point_rail import PointRailGeometry
-from .profiles import HEAD_HALF_WIDTH_M, RailHead, WheelProfile, wheel_profile
-from .track import TrackModel
-from .vehicle import Vehicle
+from ..geometry.point_rail import PointRailGeometry
+from ..geometry.profiles import HEAD_HALF_WIDTH_M, RailHead, WheelProfile, wheel_profile
+from ..track.assembly import TrackModel
+from ..vehicle.model import Vehicle
+from .arrays import CONTACT_PROFILE, ContactArrays
+from .laws import hertz_constants, kalker_coefficients
 
 __all__ = ["ContactGeometry", "build_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
            "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail"]

@@ -1,7 +1,7 @@
 """The conical-tread contact model (``SolverSettings.contact_model = "cone"``).
 
 The contact model the shipped datasets were made with, kept as the simplification to
-compare the profile model (:mod:`highfidelity.contact_geometry`) against.
+compare the profile model (:mod:`highfidelity.contact.tables`) against.
 
 Wheel–rail contact geometry along the frog, tabulated once per turnout and vehicle.
 
@@ -43,11 +43,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import hertz_constants, kalker_coefficients
-from .integrator import CONTACT_CONE, ContactArrays
-from .point_rail import PointRailGeometry
-from .track import TrackModel
-from .vehicle import Vehicle
+from ..geometry.point_rail import PointRailGeometry
+from ..track.assembly import TrackModel
+from ..vehicle.model import Vehicle
+from .arrays import CONTACT_CONE, ContactArrays
+from .laws import hertz_constants, kalker_coefficients
 
 __all__ = ["ConeContactGeometry", "build_cone_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
            "GAUGE_M", "TREAD_OUTER_M", "RAIL_CROWN_RADIUS_M"]

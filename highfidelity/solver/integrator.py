@@ -11,7 +11,7 @@ is not known.  The mass matrix must be diagonal (lumped track masses, principal-
 rigid bodies), so a step costs two sparse mat-vecs and the contact forces.
 
 This module holds only numba kernels and the NamedTuples of arrays they take; the
-runner :mod:`highfidelity.simulate` builds those once per turnout/vehicle and validates
+runner :mod:`highfidelity.solver.runner` builds those once per turnout/vehicle and validates
 all input.
 
 References
@@ -26,12 +26,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .beam import hermite_shape
-from .contact import fastsim, hertz_force
-from .stress import fixed_end_moment_kernel
+from ..contact.arrays import CONTACT_CONE
+from ..contact.laws import fastsim, hertz_force
+from ..track.beam import hermite_shape
+from ..track.stress import fixed_end_moment_kernel
 
 __all__ = [
-    "ZHAI_PSI", "ZHAI_PHI", "CONTACT_CONE", "CONTACT_PROFILE", "TrackArrays", "VehicleArrays", "ContactArrays", "StressArrays",
+    "ZHAI_PSI", "ZHAI_PHI", "TrackArrays", "VehicleArrays", "StressArrays",
     "SimSettings", "Outputs", "zhai_predict", "integrate_linear", "run_coupled",
     "STATUS_OK", "STATUS_NONFINITE", "STATUS_DIVERGED", "STATUS_CONTACT_LOST", "STATUS_TEXT",
 ]
@@ -75,61 +76,6 @@ class VehicleArrays(NamedTuple):
     speed: float  # m/s
     mu: float
     shear_modulus: float  # combined wheel/rail G for FASTSIM, Pa
-
-
-#: Contact models of :class:`ContactArrays` (``model``).
-CONTACT_CONE = 0
-CONTACT_PROFILE = 1
-
-
-class ContactArrays(NamedTuple):
-    """Contact candidates (wheel × rail it can touch) and the rails' tabulated geometry.
-
-    Rails used by contact are numbered 0..nr-1; node arrays are concatenated with
-    offsets.  Two contact models share the layout (``model``):
-
-    * ``CONTACT_CONE`` (:mod:`highfidelity.contact_cone`): a conical tread on crowned
-      rail tops; per rail a 1-D table on a uniform x grid (``g_x0``, ``g_dx``, ``g_nx``
-      stations) of the contact line ``g_yline`` and the top lowering ``g_lower``;
-      ``g_ny`` = 1.
-    * ``CONTACT_PROFILE`` (:mod:`highfidelity.contact_geometry`): real wheel and rail
-      profiles; per rail a 2-D table over x and the wheelset's lateral displacement
-      relative to the rail (``g_y0``, ``g_dy``, ``g_ny`` values), row-major from ``g_off``:
-      unloaded gap ``g_gap``, contact offset ``g_yc``, slope ``g_tan``, rolling radius
-      ``g_rad``.
-    The Hertz and Kalker constants (``g_ch`` … ``g_c23``) follow the model's layout.
-    Arrays a model does not use hold one dummy value.
-    """
-    model: int
-    cand_ws: np.ndarray  # (nc,) wheelset 0..3
-    cand_side: np.ndarray  # (nc,) +1 right (frog side), -1 left
-    cand_rail: np.ndarray  # (nc,) contact-rail index
-    node_off: np.ndarray  # (nr,)
-    node_n: np.ndarray  # (nr,)
-    node_x: np.ndarray  # (sum nodes,)
-    vdofs: np.ndarray  # (sum nodes, 2) w, theta
-    ldofs: np.ndarray  # (sum nodes, 2) v, psi
-    g_off: np.ndarray  # (nr,)
-    g_nx: np.ndarray  # (nr,)
-    g_x0: np.ndarray  # (nr,)
-    g_dx: float
-    g_ny: int
-    g_y0: float
-    g_dy: float
-    g_yline: np.ndarray  # cone: lateral position of the contact line, m
-    g_lower: np.ndarray  # cone: rail top below the reference level (z down), m
-    g_gap: np.ndarray  # profile: unloaded vertical gap, m
-    g_yc: np.ndarray  # profile: contact's lateral offset from the wheelset centre, m
-    g_tan: np.ndarray  # profile: rail-surface slope dz_up/dy at the contact (track frame)
-    g_rad: np.ndarray  # profile: wheel rolling radius at the contact, m
-    g_ch: np.ndarray  # Hertz constant N = c δ_n^1.5
-    g_a1: np.ndarray  # longitudinal semi-axis per N^(1/3)
-    g_b1: np.ndarray  # lateral semi-axis per N^(1/3)
-    g_c11: np.ndarray
-    g_c22: np.ndarray
-    g_c23: np.ndarray
-    x_min: np.ndarray  # (nr,) contact possible for x in [x_min, x_max]
-    x_max: np.ndarray
 
 
 class StressArrays(NamedTuple):
@@ -291,11 +237,11 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
                    tang, update_tangential):
     """Wheel–rail contact forces of every candidate, added to ft (track) and fv (vehicle).
 
-    Profile model: geometry from the tables of :mod:`highfidelity.contact_geometry`,
+    Profile model: geometry from the tables of :mod:`highfidelity.contact.tables`,
     looked up at the wheel's x and the wheelset's lateral displacement relative to the
     rail, y_rel = y_ws − v_rail: the unloaded gap g, the contact's lateral offset y_c, the
     rail-surface slope tan γ and the rolling radius r.
-    Cone model (:mod:`highfidelity.contact_cone`): g = λ s + lowering with s the contact
+    Cone model (:mod:`highfidelity.contact.cone`): g = λ s + lowering with s the contact
     line's outward distance from the tape circle, γ small (N vertical, λN lateral).
     Normal: vertical penetration δ_z = z_ws + φ_ws·y_c − w_rail − g (z down), normal
     approach δ_z cos γ, Hertz N = c_H (δ_z cos γ)^1.5 along the surface normal: on the

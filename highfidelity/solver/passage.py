@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .params import ParameterError, atomic_open
+from ..params import ParameterError, atomic_open
 
 __all__ = ["Passage", "PASSAGE_FORMAT"]
 

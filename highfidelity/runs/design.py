@@ -47,8 +47,8 @@ from typing import Any
 
 import numpy as np
 
-from .inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
-from .params import ParameterError, atomic_open, check_number, did_you_mean
+from ..inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
+from ..params import ParameterError, atomic_open, check_number, did_you_mean
 
 log = logging.getLogger(__name__)
 
@@ -75,7 +75,7 @@ def _as_generator(seed) -> np.random.Generator:
 
 def _moments(vehicle: str) -> tuple[np.ndarray, np.ndarray]:
     """Mean (nominal) and standard deviation of every input, in the inputs' units."""
-    from .case import nominal_inputs
+    from ..case import nominal_inputs
 
     nominal = nominal_inputs(vehicle)  # unknown vehicle → ParameterError with a hint
     mean = np.array([nominal[r.name] for r in RANDOM_INPUTS])
@@ -114,7 +114,7 @@ def make_design(vehicle: str, n: int, *, method: str = "sobol", seed=None,
     from scipy.special import ndtr, ndtri
     from scipy.stats import qmc
 
-    from . import __version__
+    from .. import __version__
 
     n = int(check_number("design.n", n, 1, 1_000_000, integer=True))
     if method not in DESIGN_METHODS:
@@ -287,7 +287,7 @@ def _content_digest(df) -> str:
 
 
 def _validate_table(df, meta: dict, *, where: str) -> None:
-    from .vehicle import VEHICLE_NAMES
+    from ..vehicle.model import VEHICLE_NAMES
 
     vehicle = meta.get("vehicle")
     if vehicle not in VEHICLE_NAMES:

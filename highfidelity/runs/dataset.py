@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from .checksums import check_digest, sha256_file, with_digest
-from .inputs import INPUT_NAMES
-from .params import ParameterError, atomic_open, atomic_write_text  # re-exported
+from ..checksums import check_digest, sha256_file, with_digest
+from ..inputs import INPUT_NAMES
+from ..params import ParameterError, atomic_open, atomic_write_text  # re-exported
 
 __all__ = ["DATASET_FORMAT", "Dataset", "load_dataset", "write_dataset", "sha256_file",
            "atomic_write_text"]
@@ -146,7 +146,7 @@ def load_dataset(directory: str | Path) -> Dataset:
     """
     import pyarrow.parquet as pq
 
-    from .vehicle import VEHICLE_NAMES
+    from ..vehicle.model import VEHICLE_NAMES
 
     d = Path(directory)
     mpath = d / MANIFEST_FILE

@@ -6,7 +6,7 @@ Structure
 * **Rails** ``plain`` (far side), ``wing`` (through-side wing rail: the frog-side running
   rail up to the point rail), ``point`` (variable section from its actual tip at x = 0,
   full CHN60 after the transition) and ``wing_far`` (the other wing rail, open on the
-  through route).  Timoshenko beams (:mod:`highfidelity.beam`), ``elements_per_span``
+  through route).  Timoshenko beams (:mod:`highfidelity.track.beam`), ``elements_per_span``
   elements per sleeper span, in vertical **and** lateral bending.  Each node carries
   ``(w, θ, v, ψ)``: vertical deflection (positive down), its section rotation (≈ dw/dx),
   lateral deflection (positive right, +y) and its rotation (≈ dv/dx).  Longitudinal
@@ -71,6 +71,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..geometry.turnout import RAIL_NAMES, Turnout
+from ..params import ParameterError, check_number, did_you_mean
 from .beam import (
     _mass_parts,
     consistent_mass_matrix,
@@ -79,8 +81,6 @@ from .beam import (
     shear_parameter,
     stiffness_matrix,
 )
-from .params import ParameterError, check_number, did_you_mean
-from .turnout import RAIL_NAMES, Turnout
 
 __all__ = [
     "RailMesh",
@@ -283,8 +283,8 @@ class _Triplets:
 
 def _section_sources(t: Turnout):
     """(full CHN60 SectionProperties, point-rail geometry) from the sections modules."""
-    from .point_rail import PointRailGeometry
-    from .sections import chn60
+    from ..geometry.point_rail import PointRailGeometry
+    from ..geometry.sections import chn60
 
     return chn60(), PointRailGeometry.from_file(t.point_geometry_path)
 

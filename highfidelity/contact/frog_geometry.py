@@ -1,6 +1,6 @@
 """The frog's contact geometry as an engineer looks at it (``frog geometry``, issue 11).
 
-From the profile contact tables (:mod:`highfidelity.contact_geometry`) of one vehicle's
+From the profile contact tables (:mod:`highfidelity.contact.tables`) of one vehicle's
 wheel on the default (or a given) turnout, without any dynamics:
 
 * the **rigid path** of the frog-side wheel — how far the unloaded wheel rises (+) or
@@ -23,11 +23,11 @@ import math
 
 import numpy as np
 
-from .contact_geometry import GRID_Y_M, ContactGeometry, build_contact_geometry
-from .point_rail import PointRailGeometry
-from .track import build_track
-from .turnout import Turnout
-from .vehicle import vehicle_by_name
+from ..geometry.point_rail import PointRailGeometry
+from ..geometry.turnout import Turnout
+from ..track.assembly import build_track
+from ..vehicle.model import vehicle_by_name
+from .tables import GRID_Y_M, ContactGeometry, build_contact_geometry
 
 __all__ = ["frog_geometry", "equivalent_conicity", "SLOPE_BASE_M"]
 

@@ -6,7 +6,7 @@ thread in the worker that exits when a pipe from the parent closes) needs the GI
 a numba passage holds for its whole run: after ``kill -9`` of the driver a worker went on
 computing its case (measured 4–5 s for two workers on production passages, longer for
 longer cases).  :class:`DieWithDriver`, registered by
-:func:`highfidelity.generate._open_client` for local clusters only, asks the kernel to
+:func:`highfidelity.runs.generate._open_client` for local clusters only, asks the kernel to
 SIGKILL the worker when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``: no GIL
 involved) and, where that is not available, polls ``os.getppid()`` from a thread.
 
@@ -14,7 +14,7 @@ involved) and, where that is not available, polls ``os.getppid()`` from a thread
 starts each worker process from a thread that lives as long as the nanny's handle to that
 process (``distributed.process.AsyncProcess``), so it fires only when the driver dies.
 
-Kept apart from :mod:`highfidelity.generate` because it imports ``distributed`` (a plugin
+Kept apart from :mod:`highfidelity.runs.generate` because it imports ``distributed`` (a plugin
 must subclass its ``WorkerPlugin``), which the ``frog`` program does not import at start.
 """
 from __future__ import annotations

@@ -6,7 +6,7 @@
   per core) with one thread each (the solver is a serial numba loop; the nanny pins
   OMP/MKL/OpenBLAS to one thread); ``scheduler="tcp://host:port"`` → an existing cluster.
 * **Build once.**  Every case is a small task (a case dict in, a row dict out).  A worker
-  process keeps the compiled :class:`~highfidelity.simulate.Solver` in a module-level
+  process keeps the compiled :class:`~highfidelity.solver.runner.Solver` in a module-level
   cache keyed by (vehicle, turnout, settings), so it builds the track model and contact
   tables once and reuses them for every case it runs.
 * **Durable, resumable.**  The client writes every finished case as its own file under
@@ -17,7 +17,7 @@
   or ``kill -9`` loses at most the cases in flight and no case is ever written twice.
   ``out_dir/run.json`` pins the design (a digest of its content), the solver version,
   turnout and settings: a rerun with anything different is refused rather than mixed.
-* **Failures.**  A case whose run raises :class:`~highfidelity.simulate.SimulationError`
+* **Failures.**  A case whose run raises :class:`~highfidelity.solver.runner.SimulationError`
   or :class:`~highfidelity.params.ParameterError` (unstable, invalid) is recorded with its
   reason and never written as data; ``retry_failed=True`` submits those again.  A task
   that dies with its worker is rescheduled by the Dask scheduler (up to
@@ -25,7 +25,7 @@
   other exceptions are retried ``TASK_RETRIES`` times.  A case still without a result
   after that is reported as an error (no part), so the next rerun tries it again.
 * **Consolidation.**  When every case of the design has a part, the parts become the
-  dataset (:func:`highfidelity.dataset.write_dataset`: ``cases.parquet``,
+  dataset (:func:`highfidelity.runs.dataset.write_dataset`: ``cases.parquet``,
   ``failures.parquet``, ``manifest.json``).  The parts stay (they are the durable record);
   a rerun of a complete run does nothing.
 
@@ -49,10 +49,10 @@ from typing import Any
 
 import numpy as np
 
+from ..inputs import INPUT_NAMES
+from ..params import ParameterError, check_number, did_you_mean, read_toml
 from .dataset import (DIAGNOSTIC_COLUMNS, MANIFEST_FILE, atomic_write_text, load_dataset, sha256_file,
                       write_dataset)
-from .inputs import INPUT_NAMES
-from .params import ParameterError, check_number, did_you_mean, read_toml
 
 log = logging.getLogger(__name__)
 
@@ -81,8 +81,8 @@ def _worker_solver(vehicle: str, turnout_json: str, settings_json: str):
     solver = _SOLVERS.get(key)
     if solver is not None:
         return solver, 0.0
-    from .simulate import Solver, SolverSettings
-    from .turnout import Turnout
+    from ..geometry.turnout import Turnout
+    from ..solver.runner import Solver, SolverSettings
 
     t0 = time.perf_counter()
     turnout = Turnout.from_dict(json.loads(turnout_json))
@@ -106,8 +106,8 @@ def run_case(case: dict[str, Any], vehicle: str, turnout_json: str, settings_jso
     equivalent: with a Basquin slope m ≥ 3 a 0.5 MPa cycle does < 1e-6 of the damage of a
     50 MPa one); 0 keeps every cycle.
     """
-    from .case import Case
-    from .simulate import SimulationError
+    from ..case import Case
+    from ..solver.runner import SimulationError
 
     t0 = time.perf_counter()
     solver, build_s = _worker_solver(vehicle, turnout_json, settings_json)
@@ -243,10 +243,10 @@ def _read_ok_part(path: Path) -> dict[str, Any]:
 
 # ======================================================================== settings ==
 def load_settings(path: str | Path | None):
-    """:class:`~highfidelity.simulate.SolverSettings` from a TOML file (``[settings]`` table
+    """:class:`~highfidelity.solver.runner.SolverSettings` from a TOML file (``[settings]`` table
     or top-level keys); keys not given keep the defaults, unknown keys get a hint."""
 
-    from .simulate import SolverSettings
+    from ..solver.runner import SolverSettings
 
     if path is None:
         return SolverSettings()
@@ -317,7 +317,7 @@ def _open_client(scheduler: str | None, workers: int | None):
 
 
 def _run_info(design_path: Path, df, meta, turnout, settings, cycle_floor_mpa: float) -> dict[str, Any]:
-    from . import __version__, solver_source_digest
+    from .. import __version__, solver_source_digest
 
     return {
         "format": RUN_FORMAT, "design_file": str(design_path), "design_digest": _design_digest(df),
@@ -379,8 +379,8 @@ def _timing(values: list[float]) -> dict[str, Any]:
 
 def _consolidate(out: Path, design_path: Path, df, meta, run_info, ok, failed, turnout,
                  command: str) -> Path:
+    from ..vehicle.model import vehicle_by_name
     from .design import design_coverage
-    from .vehicle import vehicle_by_name
 
     rows, sections, dt_s = [], None, None
     for cid in sorted(ok):
@@ -399,7 +399,7 @@ def _consolidate(out: Path, design_path: Path, df, meta, run_info, ok, failed, t
                          "reason": str(rec["reason"])})
     if sections is None:
         # every case failed: the sections come from the track model (no time loop needed)
-        from .simulate import Solver, SolverSettings
+        from ..solver.runner import Solver, SolverSettings
 
         solver = Solver(meta["vehicle"], turnout, SolverSettings(**run_info["settings"]))
         sections = solver.section_x_m[:solver.n_hist]
@@ -455,13 +455,13 @@ def run_design(design_path: str | Path, out_dir: str | Path, *, scheduler: str |
 
     Parameters
     ----------
-    design_path : a design file (:func:`highfidelity.design.save_design`)
+    design_path : a design file (:func:`highfidelity.runs.design.save_design`)
     out_dir : run directory: ``parts/``, ``run.json`` and, when complete, the dataset
     scheduler : address of an existing Dask scheduler (``tcp://host:port``); ``None`` →
         a local cluster of ``workers`` processes (default: one per available core)
     workers : local worker processes (only without ``scheduler``)
-    settings : :class:`~highfidelity.simulate.SolverSettings` (default: production)
-    turnout : :class:`~highfidelity.turnout.Turnout` (default: ``Turnout.default()``)
+    settings : :class:`~highfidelity.solver.runner.SolverSettings` (default: production)
+    turnout : :class:`~highfidelity.geometry.turnout.Turnout` (default: ``Turnout.default()``)
     progress : draw a tqdm progress bar (done / failed / remaining, ETA) on stderr
     retry_failed : also resubmit cases recorded as failed
     cycle_floor_mpa : drop rainflow cycles with a smaller range (0: keep all; see
@@ -482,9 +482,9 @@ def run_design(design_path: str | Path, out_dir: str | Path, *, scheduler: str |
     Dask starts local workers with the ``spawn`` method, so a *script* calling this
     function must do so under ``if __name__ == "__main__":`` (``frog generate`` does).
     """
+    from ..geometry.turnout import Turnout
+    from ..solver.runner import SolverSettings
     from .design import load_design
-    from .simulate import SolverSettings
-    from .turnout import Turnout
 
     t_start = time.perf_counter()
     # argument checks first: a bad value must not leave a run directory behind

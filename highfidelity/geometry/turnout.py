@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from .params import ParameterError, Params, check_number, param
+from ..params import ParameterError, Params, check_number, param
 
 __all__ = ["Turnout", "RAIL_NAMES", "load_turnout"]
 

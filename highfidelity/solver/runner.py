@@ -3,7 +3,7 @@
 ``Solver(vehicle, turnout)`` assembles the track model, the stress recovery operator and
 the contact geometry tables once; ``Solver.run(case)`` only assembles the 42×42 vehicle
 matrices for the case's inputs (microseconds), finds the static equilibrium and calls the
-compiled time loop (:func:`highfidelity.integrator.run_coupled`).  ``simulate(case)`` is
+compiled time loop (:func:`highfidelity.solver.integrator.run_coupled`).  ``simulate(case)`` is
 the one-call convenience that caches solvers per (vehicle, turnout).
 """
 from __future__ import annotations
@@ -18,23 +18,23 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import __version__
-from .case import Case
-from .contact_cone import build_cone_contact_geometry
-from .contact_geometry import CONTACT_RAILS, build_contact_geometry
+from .. import __version__
+from ..case import Case
+from ..contact.cone import build_cone_contact_geometry
+from ..contact.tables import CONTACT_RAILS, build_contact_geometry
+from ..geometry.point_rail import PointRailGeometry
+from ..geometry.turnout import Turnout
+from ..params import ParameterError, check_number
+from ..track.assembly import TrackModel, build_track
+from ..track.beam import hermite_shape
+from ..track.rainflow import rainflow_sections
+from ..track.stress import build_point_rail_sections, build_stress_recovery
+from ..vehicle.model import VehicleModel, build_vehicle_model, vehicle_by_name
 from .integrator import (
     STATUS_NONFINITE, STATUS_OK, STATUS_TEXT, Outputs, SimSettings, StressArrays, TrackArrays,
     VehicleArrays, run_coupled,
 )
-from .beam import hermite_shape
-from .params import ParameterError, check_number
 from .passage import Passage
-from .point_rail import PointRailGeometry
-from .rainflow import rainflow_sections
-from .stress import build_point_rail_sections, build_stress_recovery
-from .track import TrackModel, build_track
-from .turnout import Turnout
-from .vehicle import VehicleModel, build_vehicle_model, vehicle_by_name
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ class SolverSettings:
 
     def __post_init__(self):
         if self.contact_model not in CONTACT_MODELS:
-            from .params import did_you_mean
+            from ..params import did_you_mean
 
             raise ParameterError(f"settings.contact_model: {self.contact_model!r} is not one of "
                                  f"{list(CONTACT_MODELS)}{did_you_mean(str(self.contact_model), CONTACT_MODELS)}")

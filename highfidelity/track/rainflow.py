@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .params import ParameterError, check_number
+from ..params import ParameterError, check_number
 
 __all__ = ["Cycles", "SectionCycles", "turning_points", "rainflow", "rainflow_sections",
            "damage_equivalent_stress"]

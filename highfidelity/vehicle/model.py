@@ -27,7 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .params import ParameterError, Params, param
+from ..params import ParameterError, Params, param
 
 __all__ = ["Vehicle", "VehicleModel", "build_vehicle_model", "VEHICLE_NAMES", "vehicle_by_name"]
 
@@ -99,7 +99,7 @@ class Vehicle(Params):
             raise ParameterError("vehicle.name: expected a non-empty string")
         if not isinstance(self.wheel_profile, str) or not self.wheel_profile:
             raise ParameterError("vehicle.wheel_profile: expected a profile name or a CSV path")
-        from .profiles import wheel_profile  # validates the name / file (one line)
+        from ..geometry.profiles import wheel_profile  # validates the name / file (one line)
 
         wheel_profile(self.wheel_profile, self.wheel_conicity)
         if self.bogie_wheelbase_m >= self.bogie_centre_distance_m:
@@ -126,7 +126,7 @@ class Vehicle(Params):
         0.18 MN/m per spring; primary vertical damping 20 kN·s/m, secondary vertical
         45 kN·s/m, lateral 30 kN·s/m, yaw damper as 250 kN·s/m longitudinal per side;
         LMA wheel profile (``data/wheel_lma.csv``, reconstructed from its defining
-        dimensions, :mod:`highfidelity.profiles`); ``wheel_conicity`` 0.025 (1:40) is
+        dimensions, :mod:`highfidelity.geometry.profiles`); ``wheel_conicity`` 0.025 (1:40) is
         used only by the ``"cone"`` option.
         """
         return cls()
@@ -218,7 +218,7 @@ def vehicle_by_name(name: str) -> Vehicle:
         return Vehicle.crh2_motor_car()
     if name == "freight":
         return Vehicle.c70_loaded()
-    from .params import did_you_mean
+    from ..params import did_you_mean
 
     raise ParameterError(
         f"vehicle: unknown vehicle {name!r}{did_you_mean(name, VEHICLE_NAMES)}; "

@@ -8,7 +8,7 @@ stiffness times the element's nodal displacements, inertia terms neglected,
 then the curvature ``∂φ/∂x = −M/(E I(x))``, the strain ``ε = (∂φ/∂x)·z`` and the stress
 ``σ = E ε`` with z the distance from the rail bottom to the section's centroid.
 
-Signs.  With w positive down and θ ≈ dw/dx (see :mod:`highfidelity.beam`), the element
+Signs.  With w positive down and θ ≈ dw/dx (see :mod:`highfidelity.track.beam`), the element
 end moments are ``M_i = M_s(x_i)`` and ``M_i+1 = −M_s(x_i+1)``, where ``M_s`` is the
 internal **sagging** moment (bottom fibre in tension).  We report the rail-bottom stress
 ``σ = M_s · z / I(x)``, **tension positive**, so a wheel load produces positive stress
@@ -39,8 +39,8 @@ from typing import Iterable
 import numpy as np
 from numba import njit
 
+from ..params import ParameterError, check_number
 from .beam import stiffness_matrix
-from .params import ParameterError, check_number
 
 __all__ = [
     "StressRecovery",

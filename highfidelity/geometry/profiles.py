@@ -21,7 +21,7 @@ transverse curvatures for Hertz):
 
 Frames: rail-local ``y_l`` from the rail's head centre, positive toward the **field**
 side (away from the track centre), ``z`` up with 0 at the full head's crown top.  The
-contact tables (:mod:`highfidelity.contact_geometry`) map these to the track frame.
+contact tables (:mod:`highfidelity.contact.tables`) map these to the track frame.
 """
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .params import ParameterError, atomic_write_text
+from ..params import ParameterError, atomic_write_text
 from .sections import CHN60_DRAWING_MM, chn60_head_arcs
 
 __all__ = [
@@ -279,7 +279,7 @@ def wheel_profile(name: str, conicity: float | None = None) -> WheelProfile:
         if not p.is_file():
             raise ParameterError(f"vehicle.wheel_profile: {name}: file not found")
         return WheelProfile.from_file(p)
-    from .params import did_you_mean
+    from ..params import did_you_mean
 
     raise ParameterError(f"vehicle.wheel_profile: unknown profile {name!r}; expected one of "
                          f"{sorted(WHEEL_PROFILES) + ['cone']} or a .csv file"
@@ -415,11 +415,11 @@ def _base(y, deriv: int):
 
 def write_packaged_profiles(directory: str | Path | None = None) -> list[Path]:
     """(Re)write ``data/wheel_lma.csv`` and ``data/wheel_lm.csv`` from the dimensions."""
-    base = Path(directory) if directory is not None else Path(__file__).parent / "data"
+    base = Path(directory) if directory is not None else Path(__file__).parent.parent / "data"
     paths = []
     for name, dims in (("lma", LMA_DIMENSIONS_MM), ("lm", LM_DIMENSIONS_MM)):
         pts = reconstruct_wheel(dims)
-        head = (f"# {name.upper()} wheel profile reconstructed by highfidelity.profiles."
+        head = (f"# {name.upper()} wheel profile reconstructed by highfidelity.geometry.profiles."
                 f"reconstruct_wheel from {'LMA' if name == 'lma' else 'LM'}_DIMENSIONS_MM\n"
                 "# (published: flange height 27 mm, thickness 32 mm, tape circle 70 mm from the\n"
                 "# inner face, tread slope at the tape circle; the arc radii are estimates).\n"
@@ -431,6 +431,6 @@ def write_packaged_profiles(directory: str | Path | None = None) -> list[Path]:
     return paths
 
 
-if __name__ == "__main__":  # python -m highfidelity.profiles  → rewrite the packaged CSVs
+if __name__ == "__main__":  # python -m highfidelity.geometry.profiles  → rewrite the packaged CSVs
     for p in write_packaged_profiles():
         print(p)

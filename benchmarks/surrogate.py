@@ -31,13 +31,11 @@ if str(ROOT) not in sys.path:
 
 def _analytic_dataset(n: int = 512, n_sections: int = 41, seed: int = 0):
     """An in-memory Dataset of the real shape (timing only)."""
-    from highfidelity.case import nominal_inputs
+    from highfidelity.case import nominal_moments
+    from highfidelity.inputs import INPUT_NAMES
     from highfidelity.runs.dataset import Dataset
-    from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 
-    nom = nominal_inputs("freight")
-    mu = np.array([nom[k] for k in INPUT_NAMES])
-    sd = np.array([r.cov for r in RANDOM_INPUTS]) * mu
+    mu, sd = nominal_moments("freight")
     rng = np.random.default_rng(seed)
     x = mu + sd * rng.uniform(-3, 3, (n, 7))
     z = (x - mu) / sd

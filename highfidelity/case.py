@@ -16,13 +16,24 @@ from .inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
 from .params import ParameterError, check_number
 from .vehicle.model import VEHICLE_NAMES, Vehicle, vehicle_by_name
 
-__all__ = ["Case", "nominal_inputs"]
+__all__ = ["Case", "nominal_inputs", "nominal_moments"]
 
 
 def nominal_inputs(vehicle: str | Vehicle) -> dict[str, float]:
     """The nominal value of each random input for a vehicle, in the input's unit."""
     v = vehicle_by_name(vehicle) if isinstance(vehicle, str) else vehicle
     return {r.name: r.from_si(getattr(v, r.vehicle_field)) for r in RANDOM_INPUTS}
+
+
+def nominal_moments(vehicle: str | Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """Mean (the nominal value) and standard deviation (``cov · mean``) of every random
+    input for a vehicle, in :data:`INPUT_NAMES` order and the inputs' units (a design's and
+    the benchmarks' moments; :class:`reliability.distributions.InputDistribution` computes
+    the same from its validated means and CoVs)."""
+    nominal = nominal_inputs(vehicle)  # unknown vehicle → ParameterError with a hint
+    mean = np.array([nominal[r.name] for r in RANDOM_INPUTS])
+    sd = np.array([r.cov for r in RANDOM_INPUTS]) * mean
+    return mean, sd
 
 
 @dataclass(frozen=True)

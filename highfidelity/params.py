@@ -131,10 +131,12 @@ def param(
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | Path, mode: str = "wb"):
+def atomic_open(path: str | Path, mode: str = "wb", *, sync_dir: bool = False):
     """Open a hidden temporary next to ``path``; on success fsync and rename it over
     ``path``, on any error (or Ctrl-C) remove it — a crash never leaves a half-written
-    file that later loads.  Every artifact writer of the toolkit goes through here."""
+    file that later loads.  Every artifact writer of the toolkit goes through here.
+    ``sync_dir`` also fsyncs the directory, so that the rename itself survives a power
+    cut (``frog generate``'s parts, where a resumed run trusts what it finds)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -146,6 +148,12 @@ def atomic_open(path: str | Path, mode: str = "wb"):
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    if sync_dir:
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -1,20 +1,29 @@
-"""PNG figures of the solver's results (matplotlib, Agg backend; imported lazily)."""
+"""PNG figures of the solver's results, and :func:`pyplot`, the one way every figure of the
+toolkit loads matplotlib (Agg backend, imported on first use).
+
+Core layer: imports numpy (matplotlib on call).
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_passage", "plot_static", "plot_geometry"]
+__all__ = ["pyplot", "plot_passage", "plot_static", "plot_geometry"]
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display), imported on call
+    so that a command that draws nothing never loads matplotlib."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     return plt
+
+
+_plt = pyplot
 
 
 def plot_passage(passage, out_dir: str | Path) -> dict[str, str]:

@@ -34,7 +34,7 @@ import numpy as np
 from highfidelity.params import ParameterError, check_number, did_you_mean
 from highfidelity.vehicle.model import VEHICLE_NAMES
 
-from surrogate.shipped import default_model_dir
+from surrogate.shipped import default_model_dir, model_dir_of
 
 from .distributions import InputDistribution
 from .engine import run_life_analysis
@@ -65,15 +65,6 @@ def _vehicles(vehicle: str) -> tuple[str, ...]:
                              f"{did_you_mean(vehicle, (*VEHICLE_NAMES, 'mix'))}; "
                              "allowed: passenger, freight, mix")
     return (vehicle,)
-
-
-def model_dir_of(vehicle: str, model_dir: str | Path | None = None) -> Path:
-    """Where ``vehicle``'s surrogate is read from: the shipped one (package data) or
-    ``model_dir/vehicle`` (or ``model_dir`` itself, a single model's directory)."""
-    if model_dir is None:
-        return default_model_dir(vehicle)
-    root = Path(model_dir)
-    return root / vehicle if (root / vehicle).is_dir() else root
 
 
 def load_models(vehicles: Sequence[str], model_dir: str | Path | None = None) -> dict:

@@ -44,6 +44,7 @@ import numpy as np
 
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError, check_number
+from highfidelity.plots import pyplot
 from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from .sn import LifeSettings
@@ -188,13 +189,7 @@ def _finite(v) -> float | None:
 
 
 # =========================================================================== figures ==
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+_plt = pyplot  # matplotlib on Agg, loaded on call (highfidelity.plots)
 
 
 def _save(fig, path: Path) -> str:

@@ -27,24 +27,11 @@ from __future__ import annotations
 import numpy as np
 
 from highfidelity.params import ParameterError, check_number, did_you_mean
+from highfidelity.seeds import SeedLike, as_generator  # the seed policy, re-exported here
 
 __all__ = ["METHODS", "as_generator", "spawn", "unit_samples", "UnitStream"]
 
 METHODS = ("mc", "lhs", "sobol")
-
-SeedLike = int | np.random.Generator | None
-
-
-def as_generator(seed: SeedLike) -> np.random.Generator:
-    """Normalise ``seed`` (int, Generator or None) to a Generator (``None``: fresh entropy)."""
-    if isinstance(seed, (bool, float)):
-        raise ParameterError(f"seed: expected an integer, a numpy Generator or None, got {seed!r}")
-    try:
-        return np.random.default_rng(seed)
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"seed: expected a non-negative integer, a numpy Generator or None, got {seed!r}"
-        ) from None
 
 
 def spawn(seed: SeedLike, n: int) -> list[np.random.Generator]:

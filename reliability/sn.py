@@ -61,6 +61,9 @@ from typing import Mapping
 import numpy as np
 
 from highfidelity.params import ParameterError, Params, check_number, did_you_mean, param
+from surrogate.targets import (DEFAULT_OMISSION_LEVEL_MPA, DEFAULT_SN_B_MPA,
+                               DEFAULT_TEMPERATURE_DROP_DEGC, DEFAULT_THERMAL_EXPANSION_PER_DEGC,
+                               DEFAULT_ULTIMATE_STRENGTH_MPA, DEFAULT_YOUNGS_MODULUS_GPA)
 
 __all__ = [
     "LifeSettings",
@@ -94,19 +97,19 @@ class LifeSettings(Params):
     #: intercept a of S = a − b lg N for each survival level (Table 2), MPa
     sn_a_mpa: tuple[float, ...] = (472.01, 455.46, 441.75)
     #: common slope b of the parallel P–S–N curves (Table 2), MPa per decade
-    sn_b_mpa: float = param(48.08, lo=0, lo_open=True)
+    sn_b_mpa: float = param(DEFAULT_SN_B_MPA, lo=0, lo_open=True)
     #: tensile strength σ_b of U75VH rail steel
-    ultimate_strength_mpa: float = param(1180.0, lo=0, lo_open=True)
-    youngs_modulus_gpa: float = param(210.0, lo=0, lo_open=True)
-    thermal_expansion_per_degc: float = param(11.5e-6, lo=0)
+    ultimate_strength_mpa: float = param(DEFAULT_ULTIMATE_STRENGTH_MPA, lo=0, lo_open=True)
+    youngs_modulus_gpa: float = param(DEFAULT_YOUNGS_MODULUS_GPA, lo=0, lo_open=True)
+    thermal_expansion_per_degc: float = param(DEFAULT_THERMAL_EXPANSION_PER_DEGC, lo=0)
     #: ΔT = T₀ − T (rail below its neutral temperature → tension, positive)
-    temperature_drop_degc: float = param(30.0, lo=-100.0, hi=100.0)
+    temperature_drop_degc: float = param(DEFAULT_TEMPERATURE_DROP_DEGC, lo=-100.0, hi=100.0)
     residual_stress_mpa: float = param(0.0, lo=-1000.0, hi=1000.0)
     cycle_definition: str = "peak"
     amplitude: str = "peak"
     #: load cycles per vehicle passage in the "peak" definition (one per axle)
     cycles_per_passage: float = param(4.0, lo=0, lo_open=True)
-    omission_level_mpa: float = param(10.0, lo=0.0)
+    omission_level_mpa: float = param(DEFAULT_OMISSION_LEVEL_MPA, lo=0.0)
     #: hysteresis gate of the rainflow turning-point filter
     rainflow_gate_mpa: float = param(0.0, lo=0.0)
 

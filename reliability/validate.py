@@ -67,6 +67,7 @@ import numpy as np
 
 from highfidelity.inputs import INPUT_NAMES, TRUNCATION_SIGMA
 from highfidelity.params import ParameterError, Params, check_number, did_you_mean, param
+from highfidelity.plots import pyplot
 from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from .sn import LifeSettings, life_passages
@@ -424,13 +425,7 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
 
 
 # ========================================================================== figures ==
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+_plt = pyplot  # matplotlib on Agg, loaded on call (highfidelity.plots)
 
 
 def plot_parity(result: Mapping[str, Any], path: str | Path, title: str = "") -> Path:
@@ -529,24 +524,17 @@ def _cluster(scheduler: str | None, workers: int | None, needed: bool):
     if not needed:
         yield None
         return
-    from highfidelity.runs.generate import _open_client
+    from highfidelity.runs.generate import open_client
 
-    with _open_client(None, workers) as (client, _k, _desc):
+    with open_client(None, workers) as (client, _k, _desc):
         yield client.scheduler.address
 
 
 def model_dirs(vehicles: Sequence[str], model_dir: str | Path | None) -> dict[str, Path]:
     """Where each vehicle's surrogate is read from (as :func:`reliability.life.load_models`)."""
-    from .life import default_model_dir
+    from surrogate.shipped import model_dir_of
 
-    out = {}
-    for v in vehicles:
-        if model_dir is None:
-            out[v] = default_model_dir(v)
-        else:
-            root = Path(model_dir)
-            out[v] = root / v if (root / v).is_dir() else root
-    return out
+    return {v: model_dir_of(v, model_dir) for v in vehicles}
 
 
 def model_info(model, path: str | Path | None = None) -> dict[str, Any]:

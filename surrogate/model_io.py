@@ -24,13 +24,12 @@ other kind is ever opened.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from highfidelity.checksums import check_digest, sha256_file, with_digest
-from highfidelity.params import ParameterError, atomic_write_text
+from highfidelity.params import ParameterError, atomic_open, atomic_write_text
 
 from .model import MODEL_FORMAT, SurrogateModel
 from .network import NetConfig
@@ -50,7 +49,7 @@ def _tensor_names(k: int, n_layers: int):
 
 def save_model(model: SurrogateModel, directory: str | Path) -> Path:
     """Write ``model`` to ``directory`` (created); each file is written atomically."""
-    from safetensors.numpy import save_file
+    from safetensors.numpy import save
 
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
@@ -64,13 +63,8 @@ def save_model(model: SurrogateModel, directory: str | Path) -> Path:
         for i, (w, b) in enumerate(model.student):
             tensors[f"student.layer{i}.weight"] = np.ascontiguousarray(w, dtype=np.float32)
             tensors[f"student.layer{i}.bias"] = np.ascontiguousarray(b, dtype=np.float32)
-    tmp = d / f".{WEIGHTS_FILE}.{os.getpid()}.tmp"
-    try:
-        save_file(tensors, str(tmp), metadata={"format": MODEL_FORMAT})
-        os.replace(tmp, d / WEIGHTS_FILE)
-    except BaseException:  # an error or Ctrl-C mid-write: leave no temporary behind
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_open(d / WEIGHTS_FILE, "wb") as f:  # no temporary left on error or Ctrl-C
+        f.write(save(tensors, metadata={"format": MODEL_FORMAT}))
     meta = dict(model.metadata)
     meta.update(format=MODEL_FORMAT, n_members=model.n_members,
                 network=model.net_config.to_dict(), scaling=model.scaling.to_dict(),

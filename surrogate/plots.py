@@ -5,16 +5,12 @@ from pathlib import Path
 
 import numpy as np
 
+from highfidelity.plots import pyplot
+
 __all__ = ["plot_parity", "plot_error_along_rail", "plot_learning_curve", "plot_training"]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+_plt = pyplot  # matplotlib on Agg, loaded on call (highfidelity.plots)
 
 
 def plot_parity(y_test, y_pred, sections_m, critical_section_m, path) -> Path:

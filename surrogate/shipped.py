@@ -13,7 +13,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-__all__ = ["models_root", "default_model_dir", "DATASETS_HINT"]
+__all__ = ["models_root", "default_model_dir", "model_dir_of", "DATASETS_HINT"]
 
 #: What a command that needs a dataset tells a user of an installed wheel.
 DATASETS_HINT = ("the shipped solver datasets are not part of the installed package: they are "
@@ -33,3 +33,13 @@ def models_root() -> Path:
 def default_model_dir(vehicle: str) -> Path:
     """The shipped model directory of ``vehicle`` (``passenger`` or ``freight``)."""
     return models_root() / vehicle
+
+
+def model_dir_of(vehicle: str, model_dir: str | Path | None = None) -> Path:
+    """Where ``vehicle``'s surrogate is read from (``frog life``/``validate``/``report``
+    ``--model``): the shipped one (package data) or ``model_dir/vehicle`` (or ``model_dir``
+    itself, a single model's directory)."""
+    if model_dir is None:
+        return default_model_dir(vehicle)
+    root = Path(model_dir)
+    return root / vehicle if (root / vehicle).is_dir() else root

@@ -47,6 +47,10 @@ __all__ = [
     "DEFAULT_SN_B_MPA",
     "DEFAULT_GOODMAN_FACTOR",
     "DEFAULT_OMISSION_LEVEL_MPA",
+    "DEFAULT_ULTIMATE_STRENGTH_MPA",
+    "DEFAULT_YOUNGS_MODULUS_GPA",
+    "DEFAULT_THERMAL_EXPANSION_PER_DEGC",
+    "DEFAULT_TEMPERATURE_DROP_DEGC",
     "equivalent_stress_targets",
     "build_targets",
 ]
@@ -55,10 +59,20 @@ __all__ = [
 TARGET_NAMES = ("peak_stress_mpa", "equivalent_stress_mpa")
 AMPLITUDES = ("peak", "range")
 
-#: DESIGN §5 (source Table 2): common slope of the P–S–N curves.
+#: DESIGN §5 (source Table 2): common slope of the P–S–N curves.  The life parameters' one
+#: copy: :class:`reliability.sn.LifeSettings` takes its defaults from here (the surrogate
+#: may not import :mod:`reliability`).
 DEFAULT_SN_B_MPA = 48.08
+#: DESIGN §5: tensile strength σ_b of U75VH rail steel, MPa.
+DEFAULT_ULTIMATE_STRENGTH_MPA = 1180.0
+#: DESIGN §5: E (GPa), α (1/°C) and the temperature drop ΔT (°C) of the thermal stress E α ΔT.
+DEFAULT_YOUNGS_MODULUS_GPA = 210.0
+DEFAULT_THERMAL_EXPANSION_PER_DEGC = 11.5e-6
+DEFAULT_TEMPERATURE_DROP_DEGC = 30.0
 #: DESIGN §5: σ_b/(σ_b − σ_t − σ_c), σ_b = 1180 MPa, σ_t = 210e3 · 11.5e-6 · 30 MPa, σ_c = 0.
-DEFAULT_GOODMAN_FACTOR = 1180.0 / (1180.0 - 210.0e3 * 11.5e-6 * 30.0)
+DEFAULT_GOODMAN_FACTOR = DEFAULT_ULTIMATE_STRENGTH_MPA / (
+    DEFAULT_ULTIMATE_STRENGTH_MPA - DEFAULT_YOUNGS_MODULUS_GPA * 1e3
+    * DEFAULT_THERMAL_EXPANSION_PER_DEGC * DEFAULT_TEMPERATURE_DROP_DEGC)
 #: DESIGN §5 *(estimate)*, as ``reliability.sn.LifeSettings.omission_level_mpa``.
 DEFAULT_OMISSION_LEVEL_MPA = 10.0
 

@@ -6,21 +6,18 @@ Command layer: imports the library and :mod:`.program`.
 from __future__ import annotations
 
 import argparse
-import logging
 import shlex
 import sys
 
 from ..geometry.turnout import load_turnout
 from ..runs.generate import load_settings, run_design
-from .program import json_format, print_json, show_progress
+from .program import json_format, print_json, quiet_dask, show_progress
 
 __all__ = ["register"]
 
 
 def _cmd_generate(args) -> int:
-    # dask's own INFO lines (cluster start/stop) would drown ours under `frog -v`
-    dist = logging.getLogger("distributed")
-    dist.setLevel(max(logging.WARNING, dist.getEffectiveLevel()))
+    quiet_dask()
     settings = load_settings(args.settings)
     turnout = load_turnout(args.turnout)
     progress = show_progress(args) and not args.no_progress

@@ -13,7 +13,7 @@ import sys
 from ..params import ParameterError
 
 __all__ = ["Parser", "PACKAGES", "DISTRIBUTION", "foreign_package", "QUIET_LOGGERS",
-           "quiet_libraries", "show_progress", "progress_bar", "run_program",
+           "quiet_libraries", "quiet_dask", "show_progress", "progress_bar", "run_program",
            "add_common_options", "json_format", "print_json", "parse_sets", "add_vehicle_args",
            "add_turnout_arg", "add_contact_model_arg"]
 
@@ -72,6 +72,20 @@ def quiet_libraries(verbose: bool) -> None:
         logging.getLogger(name).setLevel(level)
     if "optuna" in sys.modules:  # optuna has its own handler; set again on its import
         sys.modules["optuna"].logging.set_verbosity(level)
+
+
+def quiet_dask() -> None:
+    """Dask's INFO lines (cluster start/stop, clients) would drown a command's own progress,
+    also under ``-v``: importing distributed configures its loggers, so import it first,
+    then raise them to WARNING (``frog generate``, ``frog validate``)."""
+    import logging
+
+    import distributed  # noqa: F401
+
+    for name in ["distributed", *logging.root.manager.loggerDict]:
+        if name == "distributed" or name.startswith("distributed."):
+            lg = logging.getLogger(name)
+            lg.setLevel(max(logging.WARNING, lg.getEffectiveLevel()))
 
 
 def show_progress(args) -> bool:

@@ -47,8 +47,10 @@ from typing import Any
 
 import numpy as np
 
+from ..case import nominal_moments
 from ..inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
 from ..params import ParameterError, atomic_open, check_number, did_you_mean
+from ..seeds import as_generator
 
 log = logging.getLogger(__name__)
 
@@ -65,27 +67,9 @@ _META_KEY = b"frog-fatigue/design"
 _RANGE_RTOL = 1e-9
 
 
-def _as_generator(seed) -> np.random.Generator:
-    if isinstance(seed, (bool, float)):
-        raise ParameterError(f"seed: expected an integer, a numpy Generator or None, got {seed!r}")
-    if isinstance(seed, (int, np.integer)) and seed < 0:
-        raise ParameterError(f"seed: expected a non-negative integer, got {seed!r}")
-    return np.random.default_rng(seed)
-
-
-def _moments(vehicle: str) -> tuple[np.ndarray, np.ndarray]:
-    """Mean (nominal) and standard deviation of every input, in the inputs' units."""
-    from ..case import nominal_inputs
-
-    nominal = nominal_inputs(vehicle)  # unknown vehicle → ParameterError with a hint
-    mean = np.array([nominal[r.name] for r in RANDOM_INPUTS])
-    sd = np.array([r.cov for r in RANDOM_INPUTS]) * mean
-    return mean, sd
-
-
 def design_bounds(vehicle: str, sigma: float = TRUNCATION_SIGMA) -> dict[str, tuple[float, float]]:
     """Per input, the interval ``mean ± sigma·sd`` a design for ``vehicle`` lives in."""
-    mean, sd = _moments(vehicle)
+    mean, sd = nominal_moments(vehicle)
     return {n: (float(m - sigma * s), float(m + sigma * s)) for n, m, s in zip(INPUT_NAMES, mean, sd)}
 
 
@@ -124,9 +108,9 @@ def make_design(vehicle: str, n: int, *, method: str = "sobol", seed=None,
     # life model never samples (and a CoV-0.2 input at 5 σ is zero).
     sigma = check_number("design.sigma", sigma, 0.0, TRUNCATION_SIGMA, lo_open=True)
     spread = check_number("design.spread", spread, 1.0, 4.0)
-    mean, sd = _moments(vehicle)
+    mean, sd = nominal_moments(vehicle)
     seed_meta = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
-    rng = _as_generator(seed)
+    rng = as_generator(seed)
     d = len(RANDOM_INPUTS)
     if method == "sobol":
         m = max(0, math.ceil(math.log2(n)))
@@ -178,7 +162,7 @@ def design_coverage(df, vehicle: str) -> dict[str, Any]:
         cases with at least one input that far out; ``max_radius_sigma``: the largest
         Euclidean distance from the mean in σ units (the 7-D reach).
     """
-    mean, sd = _moments(vehicle)
+    mean, sd = nominal_moments(vehicle)
     z = (df[list(INPUT_NAMES)].to_numpy(dtype=float) - mean) / sd
     per = {}
     for j, name in enumerate(INPUT_NAMES):

@@ -50,13 +50,13 @@ from typing import Any
 import numpy as np
 
 from ..inputs import INPUT_NAMES
-from ..params import ParameterError, check_number, did_you_mean, read_toml
+from ..params import ParameterError, atomic_open, check_number, did_you_mean, read_toml
 from .dataset import (DIAGNOSTIC_COLUMNS, MANIFEST_FILE, atomic_write_text, load_dataset, sha256_file,
                       write_dataset)
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_design", "run_case", "load_settings",
+__all__ = ["run_design", "run_case", "load_settings", "open_client",
            "PARTS_DIR", "RUN_FILE", "TASK_RETRIES"]
 
 PARTS_DIR = "parts"
@@ -159,16 +159,6 @@ def _part_name(case_id: int, suffix: str) -> str:
     return f"case-{case_id:08d}{suffix}"
 
 
-def _fsync_replace(tmp: Path, path: Path) -> None:
-    os.replace(tmp, path)
-    # the rename itself is durable only once the directory entry is on disk
-    fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _write_ok_part(parts: Path, row: dict[str, Any]) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -176,16 +166,8 @@ def _write_ok_part(parts: Path, row: dict[str, Any]) -> Path:
     schema = _part_schema()
     table = pa.Table.from_pylist([{k: row[k] for k in schema.names}], schema=schema)
     path = parts / _part_name(row["case_id"], _OK_SUFFIX)
-    tmp = parts / f".{path.name}.{os.getpid()}.tmp"
-    try:
-        with open(tmp, "wb") as f:
-            pq.write_table(table, f)
-            f.flush()
-            os.fsync(f.fileno())
-        _fsync_replace(tmp, path)
-    except BaseException:  # an error or Ctrl-C mid-write: leave no temporary behind
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "wb", sync_dir=True) as f:  # no temporary left on error or Ctrl-C
+        pq.write_table(table, f)
     return path
 
 
@@ -286,7 +268,7 @@ def _default_workers() -> int:
 
 
 @contextlib.contextmanager
-def _open_client(scheduler: str | None, workers: int | None):
+def open_client(scheduler: str | None, workers: int | None):
     """(client, n_workers, description); a LocalCluster is started and always closed."""
     from distributed import Client, LocalCluster
 
@@ -538,7 +520,7 @@ def run_design(design_path: str | Path, out_dir: str | Path, *, scheduler: str |
                  len(done), len(todo))
         turnout_json = json.dumps(run_info["turnout"], sort_keys=True)
         settings_json = json.dumps(run_info["settings"], sort_keys=True)
-        with _open_client(scheduler, workers) as (client, n_workers, cluster_desc):
+        with open_client(scheduler, workers) as (client, n_workers, cluster_desc):
             wall_rows = _compute(client, todo, (vehicle, turnout_json, settings_json, cycle_floor_mpa),
                                  parts, ok, failed, summary, progress, n_total=len(ids))
     else:

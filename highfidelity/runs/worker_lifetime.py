@@ -6,7 +6,7 @@ thread in the worker that exits when a pipe from the parent closes) needs the GI
 a numba passage holds for its whole run: after ``kill -9`` of the driver a worker went on
 computing its case (measured 4–5 s for two workers on production passages, longer for
 longer cases).  :class:`DieWithDriver`, registered by
-:func:`highfidelity.runs.generate._open_client` for local clusters only, asks the kernel to
+:func:`highfidelity.runs.generate.open_client` for local clusters only, asks the kernel to
 SIGKILL the worker when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``: no GIL
 involved) and, where that is not available, polls ``os.getppid()`` from a thread.
 

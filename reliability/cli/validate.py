@@ -6,25 +6,13 @@ Command layer: imports the library and :mod:`highfidelity.cli`.
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 
-from highfidelity.cli import print_json, show_progress
+from highfidelity.cli import print_json, quiet_dask, show_progress
 
 from ..validate import DEFAULT_OUT, DEFAULT_SPOT_CHECKS, Tolerances, _vehicles, validate
 
 __all__ = ["register"]
-
-
-def _quiet_dask() -> None:
-    """Dask's INFO lines (cluster start/stop, clients) would drown the progress: importing
-    distributed configures its loggers, so import it first, then raise them to WARNING."""
-    import distributed  # noqa: F401
-
-    for name in ["distributed", *logging.root.manager.loggerDict]:
-        if name == "distributed" or name.startswith("distributed."):
-            lg = logging.getLogger(name)
-            lg.setLevel(max(logging.WARNING, lg.getEffectiveLevel()))
 
 
 def _pct(v: float) -> str:
@@ -32,7 +20,7 @@ def _pct(v: float) -> str:
 
 
 def _cmd_validate(args) -> int:
-    _quiet_dask()
+    quiet_dask()
     tol = Tolerances(stress_rel_error_p95=args.stress_p95, stress_rel_error_max=args.stress_max,
                      life_log10_error_max=args.life_max, coverage_min=args.coverage_min)
     progress = show_progress(args)

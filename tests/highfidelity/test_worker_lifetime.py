@@ -1,7 +1,7 @@
 """Local Dask workers die with their driver (highfidelity/runs/worker_lifetime.py).
 
 A driver process opens the same local cluster ``frog generate`` opens
-(``highfidelity.runs.generate._open_client``), gives each worker a case that holds the GIL
+(``highfidelity.runs.generate.open_client``), gives each worker a case that holds the GIL
 (as a numba passage does), prints the workers' pids and waits; ``kill -9`` of the driver
 alone must end every worker within seconds.  Without :class:`DieWithDriver` this test
 fails: distributed's own parent watch is a thread that needs the GIL, so the workers go
@@ -20,7 +20,7 @@ from highfidelity.runs.worker_lifetime import watch_parent
 
 DRIVER = r"""
 import os, sys, time
-from highfidelity.runs.generate import _open_client
+from highfidelity.runs.generate import open_client
 
 def busy(i):
     # a case that holds the GIL for minutes, as a numba passage holds it for its run:
@@ -30,7 +30,7 @@ def busy(i):
     return i
 
 if __name__ == "__main__":
-    with _open_client(None, 2) as (client, k, desc):
+    with open_client(None, 2) as (client, k, desc):
         pids = client.run(os.getpid)
         futs = client.map(busy, range(2))
         while sum(len(v) for v in client.processing().values()) < 2:

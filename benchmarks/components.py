@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
 
-    from highfidelity.contact.laws import hertz_constants
+    from highfidelity.contact.hertz import hertz_constants
     from highfidelity.geometry.point_rail import PointRailGeometry
     from highfidelity.track.assembly import build_track
     from highfidelity.geometry.turnout import Turnout

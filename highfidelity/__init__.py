@@ -6,8 +6,8 @@ Pipeline, one subpackage per layer, each importing only those below it
     cli/       command layer: frog track, static, simulate, geometry, design, generate
     runs/      design → generate (Dask) → dataset            (orchestration, no physics)
     solver/    runner (builds once, runs cases) → integrator (numba kernels) → passage
-    contact/   tables (real profiles), cone → arrays (ContactArrays); laws (Hertz, Kalker,
-               FASTSIM); frog_geometry (the contact geometry without dynamics)
+    contact/   tables (real profiles), cone → arrays (ContactArrays); hertz, kalker,
+               fastsim (the laws); frog_geometry (the contact geometry without dynamics)
     track/     beam → assembly (FE track, static solve) → stress recovery, static, rainflow
     vehicle/   model (CRH2 / C70, the 42-DOF multibody vehicle)
     geometry/  sections, point_rail, profiles, turnout
@@ -31,7 +31,8 @@ SOLVER_SOURCES = (
     "geometry/turnout.py",
     "track/assembly.py", "track/beam.py", "track/rainflow.py", "track/stress.py",
     "vehicle/model.py",
-    "contact/arrays.py", "contact/cone.py", "contact/laws.py", "contact/tables.py",
+    "contact/arrays.py", "contact/cone.py", "contact/fastsim.py", "contact/hertz.py",
+    "contact/kalker.py", "contact/tables.py",
     "solver/integrator.py", "solver/passage.py", "solver/runner.py",
     "data/chn60_outline.csv", "data/kalker_coefficients.csv",
     "data/point_rail.toml", "data/wheel_lm.csv", "data/wheel_lma.csv",

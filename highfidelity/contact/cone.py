@@ -47,7 +47,8 @@ from ..geometry.point_rail import PointRailGeometry
 from ..track.assembly import TrackModel
 from ..vehicle.model import Vehicle
 from .arrays import CONTACT_CONE, ContactArrays
-from .laws import hertz_constants, kalker_coefficients
+from .hertz import hertz_constants
+from .kalker import kalker_coefficients
 
 __all__ = ["ConeContactGeometry", "build_cone_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
            "GAUGE_M", "TREAD_OUTER_M", "RAIL_CROWN_RADIUS_M"]

@@ -54,7 +54,8 @@ from ..geometry.profiles import HEAD_HALF_WIDTH_M, RailHead, WheelProfile, wheel
 from ..track.assembly import TrackModel
 from ..vehicle.model import Vehicle
 from .arrays import CONTACT_PROFILE, ContactArrays
-from .laws import hertz_constants, kalker_coefficients
+from .hertz import hertz_constants
+from .kalker import kalker_coefficients
 
 __all__ = ["ContactGeometry", "build_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
            "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail"]

@@ -27,7 +27,8 @@ import numpy as np
 from numba import njit
 
 from ..contact.arrays import CONTACT_CONE
-from ..contact.laws import fastsim, hertz_force
+from ..contact.fastsim import fastsim
+from ..contact.hertz import hertz_force
 from ..track.beam import hermite_shape
 from ..track.stress import fixed_end_moment_kernel
 

@@ -1,4 +1,4 @@
-"""Tests of highfidelity.contact.laws: Hertz normal contact, Kalker's coefficients, FASTSIM.
+"""Tests of highfidelity.contact.hertz, .kalker and .fastsim: Hertz normal contact, Kalker's coefficients, FASTSIM.
 
 Every physics test names its independent reference in its docstring.
 """
@@ -13,19 +13,9 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from highfidelity.contact.laws import (
-    FASTSIM_NX,
-    FASTSIM_NY,
-    CreepForces,
-    creep_forces,
-    fastsim,
-    hertz_constants,
-    hertz_force,
-    hertz_semi_axes,
-    hertz_stiffness,
-    kalker_coefficients,
-    kalker_linear,
-)
+from highfidelity.contact.fastsim import FASTSIM_NX, FASTSIM_NY, CreepForces, creep_forces, fastsim
+from highfidelity.contact.hertz import hertz_constants, hertz_force, hertz_semi_axes, hertz_stiffness
+from highfidelity.contact.kalker import kalker_coefficients, kalker_linear
 from highfidelity.params import ParameterError
 
 E = 2.1e11

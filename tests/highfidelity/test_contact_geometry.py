@@ -92,7 +92,7 @@ def test_static_wheel_on_plain_track_has_hertz_approach():
     """A wheel pressed on the rail: the table's Hertz constant equals the closed form for
     the wheel's rolling radius and the rail's R300 crown (Johnson 1985, eq. 4.39) at the
     centred contact, and the static equilibrium's approach is (P/c)^(2/3)."""
-    from highfidelity.contact.laws import hertz_constants
+    from highfidelity.contact.hertz import hertz_constants
     from highfidelity.solver.runner import Solver
     from highfidelity.vehicle.model import vehicle_by_name
 

@@ -8,7 +8,8 @@ Pipeline, one subpackage per layer, each importing only those below it
     solver/    runner (builds once, runs cases) → integrator (numba kernels) → passage
     contact/   tables (real profiles), cone → arrays (ContactArrays); hertz, kalker,
                fastsim (the laws); frog_geometry (the contact geometry without dynamics)
-    track/     beam → assembly (FE track, static solve) → stress recovery, static, rainflow
+    track/     beam → assembly (build_track) → model (TrackModel, static solve) → stress
+               recovery, static, rainflow
     vehicle/   model (CRH2 / C70, the 42-DOF multibody vehicle)
     geometry/  sections, point_rail, profiles, turnout
     core       params, inputs, case, checksums, digest, tables, plots, api (this package's
@@ -29,7 +30,8 @@ SOLVER_SOURCES = (
     "case.py", "inputs.py",
     "geometry/point_rail.py", "geometry/profiles.py", "geometry/sections.py",
     "geometry/turnout.py",
-    "track/assembly.py", "track/beam.py", "track/rainflow.py", "track/stress.py",
+    "track/assembly.py", "track/beam.py", "track/model.py", "track/rainflow.py",
+    "track/stress.py",
     "vehicle/model.py",
     "contact/arrays.py", "contact/cone.py", "contact/fastsim.py", "contact/hertz.py",
     "contact/kalker.py", "contact/tables.py",

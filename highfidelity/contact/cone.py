@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.point_rail import PointRailGeometry
-from ..track.assembly import TrackModel
+from ..track.model import TrackModel
 from ..vehicle.model import Vehicle
 from .arrays import CONTACT_CONE, ContactArrays
 from .hertz import hertz_constants

@@ -51,7 +51,7 @@ import numpy as np
 
 from ..geometry.point_rail import PointRailGeometry
 from ..geometry.profiles import HEAD_HALF_WIDTH_M, RailHead, WheelProfile, wheel_profile
-from ..track.assembly import TrackModel
+from ..track.model import TrackModel
 from ..vehicle.model import Vehicle
 from .arrays import CONTACT_PROFILE, ContactArrays
 from .hertz import hertz_constants

@@ -25,8 +25,9 @@ from ..contact.tables import CONTACT_RAILS, build_contact_geometry
 from ..geometry.point_rail import PointRailGeometry
 from ..geometry.turnout import Turnout
 from ..params import ParameterError, check_number
-from ..track.assembly import TrackModel, build_track
+from ..track.assembly import build_track
 from ..track.beam import hermite_shape
+from ..track.model import TrackModel
 from ..track.rainflow import rainflow_sections
 from ..track.stress import build_point_rail_sections, build_stress_recovery
 from ..vehicle.model import VehicleModel, build_vehicle_model, vehicle_by_name

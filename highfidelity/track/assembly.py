@@ -64,144 +64,21 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
-from typing import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..geometry.turnout import RAIL_NAMES, Turnout
-from ..params import ParameterError, check_number, did_you_mean
-from .beam import (
-    _mass_parts,
-    consistent_mass_matrix,
-    hermite_shape,
-    lumped_mass,
-    shear_parameter,
-    stiffness_matrix,
-)
+from ..params import ParameterError
+from .beam import _mass_parts, consistent_mass_matrix, lumped_mass, shear_parameter, stiffness_matrix
+from .model import RailMesh, TrackModel
 
-__all__ = [
-    "RailMesh",
-    "TrackModel",
-    "build_track",
-    "static_solve",
-    "load_vector",
-    "gravity_force",
-    "hetenyi_end_stiffness",
-    "support_stiffness_per_m",
-]
+__all__ = ["build_track", "hetenyi_end_stiffness", "support_stiffness_per_m"]
 
 log = logging.getLogger(__name__)
 
-GRAVITY_M_PER_S2 = 9.81
 
-
-@dataclass(frozen=True, eq=False)
-class RailMesh:
-    """One rail's mesh: nodes, global DOF indices and per-element section properties.
-
-    Node arrays have length n, element arrays n − 1 (element e joins nodes e and e + 1).
-    Element properties are the section at the element mid-point (constant per element).
-    """
-
-    name: str
-    y_m: float  # lateral position of the rail centre (+y right)
-    node_x_m: np.ndarray
-    dof_w: np.ndarray
-    dof_theta: np.ndarray
-    dof_v: np.ndarray
-    dof_psi: np.ndarray
-    elem_length_m: np.ndarray
-    elem_area_m2: np.ndarray
-    elem_i_vertical_m4: np.ndarray
-    elem_i_lateral_m4: np.ndarray
-    elem_shear_area_vertical_m2: np.ndarray
-    elem_shear_area_lateral_m2: np.ndarray
-    elem_centroid_height_m: np.ndarray
-    elem_phi_vertical: np.ndarray  # Przemieniecki shear parameter, vertical bending
-    elem_phi_lateral: np.ndarray
-    node_i_vertical_m4: np.ndarray  # section at each node (for stress recovery)
-    node_centroid_height_m: np.ndarray
-
-    def __repr__(self) -> str:
-        return f"RailMesh({self.name!r}, x {self.node_x_m[0]:g}..{self.node_x_m[-1]:g} m, {self.n_elements} elements)"
-
-    @property
-    def n_nodes(self) -> int:
-        return int(self.node_x_m.size)
-
-    @property
-    def n_elements(self) -> int:
-        return int(self.node_x_m.size - 1)
-
-    def element_vertical_dofs(self) -> np.ndarray:
-        """(ne, 4) global DOFs ``[w_e, θ_e, w_e+1, θ_e+1]`` of each element."""
-        return np.stack([self.dof_w[:-1], self.dof_theta[:-1], self.dof_w[1:], self.dof_theta[1:]], axis=1)
-
-    def element_lateral_dofs(self) -> np.ndarray:
-        """(ne, 4) global DOFs ``[v_e, ψ_e, v_e+1, ψ_e+1]`` of each element."""
-        return np.stack([self.dof_v[:-1], self.dof_psi[:-1], self.dof_v[1:], self.dof_psi[1:]], axis=1)
-
-
-@dataclass(frozen=True, eq=False)
-class TrackModel:
-    """The assembled track: matrices (CSR, SI units) and the rails' meshes.
-
-    ``mass_lumped`` is the diagonal mass for explicit integration; ``M`` the consistent
-    mass; ``K`` stiffness; ``C`` damping (dampers of the springs plus the end absorbing
-    layers).  ``vertical_dofs`` lists every vertical-translation DOF (rails' w and
-    baseplates' w), used for gravity.
-    """
-
-    turnout: Turnout
-    rails: tuple[RailMesh, ...]
-    ndof: int
-    mass_lumped: np.ndarray
-    M: sp.csr_matrix
-    K: sp.csr_matrix
-    C: sp.csr_matrix
-    vertical_dofs: np.ndarray
-    sleeper_x_m: np.ndarray
-    n_baseplate_dofs: int
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
-
-    def __repr__(self) -> str:
-        return (f"TrackModel(ndof={self.ndof}, rails={self.rail_names}, nnz(K)={self.K.nnz}, "
-                f"sleepers={self.sleeper_x_m.size})")
-
-    @property
-    def rail_names(self) -> tuple[str, ...]:
-        return tuple(r.name for r in self.rails)
-
-    def rail(self, name: str) -> RailMesh:
-        """The mesh of rail ``name`` (ParameterError naming the choices if unknown)."""
-        for r in self.rails:
-            if r.name == name:
-                return r
-        raise ParameterError(
-            f"rail: unknown rail {name!r}{did_you_mean(name, self.rail_names)}; "
-            f"choose one of {', '.join(self.rail_names)}"
-        )
-
-    def locate(self, rail_name: str, x_m: float) -> tuple[int, float]:
-        """Element index (within the rail) and local coordinate ξ ∈ [0, 1] of position x."""
-        r = self.rail(rail_name)
-        x0, x1 = float(r.node_x_m[0]), float(r.node_x_m[-1])
-        x = check_number(f"position on rail {rail_name!r} (m)", x_m, x0, x1)
-        e = int(np.searchsorted(r.node_x_m, x, side="right") - 1)
-        e = min(max(e, 0), r.n_elements - 1)
-        xi = (x - r.node_x_m[e]) / r.elem_length_m[e]
-        return e, float(min(max(xi, 0.0), 1.0))
-
-    def bandwidth(self) -> int:
-        """Half-bandwidth of K: max |i − j| over its non-zeros."""
-        coo = self.K.tocoo()
-        return int(np.max(np.abs(coo.row - coo.col))) if coo.nnz else 0
-
-
-# ------------------------------------------------------------------------------ helpers --
 def support_stiffness_per_m(t: Turnout) -> tuple[float, float]:
     """Smeared foundation moduli (N/m²): vertical (rail pad ⊕ plate pad)/a, lateral k_f/a."""
     kv = 1.0 / (1.0 / t.rail_pad_vertical_stiffness_n_per_m + 1.0 / t.plate_pad_vertical_stiffness_n_per_m)
@@ -312,87 +189,105 @@ def _sections(full, geometry, x: np.ndarray, variable: bool) -> dict[str, np.nda
 
 
 # ------------------------------------------------------------------------------ build --
-def build_track(turnout: Turnout) -> TrackModel:
-    """Assemble the frog's track model (mass, stiffness, damping) once per turnout.
+#: The frog's rails, which share its multi-rail baseplates.
+_FROG_RAILS = ("wing", "point", "wing_far")
 
-    Parameters
-    ----------
-    turnout : Turnout
-        Validated parameters (see :meth:`Turnout.default`).
 
-    Returns
-    -------
-    TrackModel
-    """
-    if not isinstance(turnout, Turnout):
-        raise ParameterError(f"build_track: expected a Turnout, got {type(turnout).__name__}")
-    t = turnout
-    full, geometry = _section_sources(t)
-    E, G, rho = t.youngs_modulus_pa, t.shear_modulus_pa, t.density_kg_m3
+@dataclass(eq=False)
+class _Layout:
+    """The station grid (every element boundary; sleepers every ``elements_per_span``) and
+    the DOF numbering by station: 4 per rail node, 1 per single-rail baseplate, 2 per node
+    of a multi-rail baseplate."""
+
+    x_first: float
+    h: float
+    st_x: np.ndarray
+    is_sleeper: np.ndarray
+    spans: dict[str, tuple[int, int]]
+    y_of: dict[str, float]
+    rail_dofs: dict[str, np.ndarray]
+    plate_plain: np.ndarray
+    plate_frog: dict[int, tuple[np.ndarray, np.ndarray, dict[str, int]]]
+    plate_frog_single: np.ndarray
+    ndof: int = 0
+
+    @property
+    def n_st(self) -> int:
+        return self.st_x.size
+
+    def station(self, x: float) -> int:
+        return int(np.clip(round((x - self.x_first) / self.h), 0, self.n_st - 1))
+
+    def rail_node(self, r: str, k: int) -> np.ndarray:
+        return self.rail_dofs[r][k]
+
+    def both(self, r1: str, r2: str, k: int) -> bool:
+        return self.rail_dofs[r1][k, 0] >= 0 and self.rail_dofs[r2][k, 0] >= 0
+
+
+def _layout(t: Turnout) -> _Layout:
+    """The station grid from the first to the last sleeper inside [x_start, x_end], each
+    rail's span of stations and the DOF numbering by station."""
     a = t.sleeper_spacing_m
     n_el = t.elements_per_span
     h = a / n_el
-
-    # ---- the station grid: from the first to the last sleeper inside [x_start, x_end]
     j0 = math.ceil((t.x_start_m - t.sleeper_offset_m) / a - 1e-9)
     j1 = math.floor((t.x_end_m - t.sleeper_offset_m) / a + 1e-9)
     x_first = t.sleeper_offset_m + j0 * a
     n_st = (j1 - j0) * n_el + 1
-    st_x = x_first + h * np.arange(n_st)
-    is_sleeper = (np.arange(n_st) % n_el) == 0
-
-    def station(x: float) -> int:
-        return int(np.clip(round((x - x_first) / h), 0, n_st - 1))
-
-    k_tip = station(0.0)
-    spans = {
+    lay = _Layout(
+        x_first=x_first, h=h, st_x=x_first + h * np.arange(n_st),
+        is_sleeper=(np.arange(n_st) % n_el) == 0, spans={},
+        y_of={"plain": t.y_plain_m, "wing": t.y_wing_m, "point": t.y_point_m, "wing_far": t.y_wing_far_m},
+        rail_dofs={r: np.full((n_st, 4), -1, dtype=np.int64) for r in RAIL_NAMES},
+        plate_plain=np.full(n_st, -1, dtype=np.int64),  # single-rail baseplate w
+        plate_frog={},  # k → (y nodes, dofs (n,2), rail→node)
+        plate_frog_single=np.full(n_st, -1, dtype=np.int64),
+    )
+    k_tip = lay.station(0.0)
+    lay.spans.update({
         "plain": (0, n_st - 1),
-        "wing": (0, station(t.wing_end_m)),
+        "wing": (0, lay.station(t.wing_end_m)),
         "point": (k_tip, n_st - 1),
-        "wing_far": (station(t.wing_far_start_m), station(t.wing_far_end_m)),
-    }
-    y_of = {"plain": t.y_plain_m, "wing": t.y_wing_m, "point": t.y_point_m, "wing_far": t.y_wing_far_m}
-    frog_rails = ("wing", "point", "wing_far")
-
-    # ---- DOF numbering by station
-    rail_dofs = {r: np.full((n_st, 4), -1, dtype=np.int64) for r in RAIL_NAMES}
-    plate_plain = np.full(n_st, -1, dtype=np.int64)  # single-rail baseplate w
-    plate_frog: dict[int, tuple[np.ndarray, np.ndarray, dict[str, int]]] = {}  # k → (y nodes, dofs (n,2), rail→node)
-    plate_frog_single = np.full(n_st, -1, dtype=np.int64)
+        "wing_far": (lay.station(t.wing_far_start_m), lay.station(t.wing_far_end_m)),
+    })
     nd = 0
     for k in range(n_st):
-        present = [r for r in RAIL_NAMES if spans[r][0] <= k <= spans[r][1]]
+        present = [r for r in RAIL_NAMES if lay.spans[r][0] <= k <= lay.spans[r][1]]
         for r in present:
-            rail_dofs[r][k] = np.arange(nd, nd + 4)
+            lay.rail_dofs[r][k] = np.arange(nd, nd + 4)
             nd += 4
-        if not is_sleeper[k]:
+        if not lay.is_sleeper[k]:
             continue
-        plate_plain[k] = nd
+        lay.plate_plain[k] = nd
         nd += 1
-        on_frog = [r for r in present if r in frog_rails]
+        on_frog = [r for r in present if r in _FROG_RAILS]
         if len(on_frog) == 1:
-            plate_frog_single[k] = nd
+            lay.plate_frog_single[k] = nd
             nd += 1
         elif len(on_frog) > 1:
-            ys = sorted(y_of[r] for r in on_frog)
+            ys = sorted(lay.y_of[r] for r in on_frog)
             y_nodes = np.array([ys[0] - t.baseplate_overhang_m, *ys, ys[-1] + t.baseplate_overhang_m])
             dofs = np.arange(nd, nd + 2 * y_nodes.size).reshape(-1, 2)
             nd += 2 * y_nodes.size
-            where = {r: 1 + ys.index(y_of[r]) for r in on_frog}
-            plate_frog[k] = (y_nodes, dofs, where)
-    ndof = nd
+            where = {r: 1 + ys.index(lay.y_of[r]) for r in on_frog}
+            lay.plate_frog[k] = (y_nodes, dofs, where)
+    lay.ndof = nd
+    return lay
 
-    Kt, Mt, Ct = _Triplets(), _Triplets(), _Triplets()
-    mass_lumped = np.zeros(ndof)
-    vertical: list[np.ndarray] = []
 
-    # ---- rails
+def _add_rails(t: Turnout, lay: _Layout, Kt: _Triplets, Mt: _Triplets, mass_lumped: np.ndarray,
+               vertical: list[np.ndarray]) -> list[RailMesh]:
+    """Every rail as Timoshenko elements in vertical and lateral bending (the point rail's
+    section varying along it); returns the rails' meshes."""
+    full, geometry = _section_sources(t)
+    E, G, rho = t.youngs_modulus_pa, t.shear_modulus_pa, t.density_kg_m3
     meshes: list[RailMesh] = []
     for r in RAIL_NAMES:
-        k0, k1 = spans[r]
+        k0, k1 = lay.spans[r]
         if k1 - k0 < 1:
             raise ParameterError(f"turnout: rail {r!r} has fewer than one element; check its extent")
-        nx = st_x[k0 : k1 + 1]
+        nx = lay.st_x[k0 : k1 + 1]
         ex = 0.5 * (nx[:-1] + nx[1:])
         le = np.diff(nx)
         variable = r == "point"
@@ -400,9 +295,9 @@ def build_track(turnout: Turnout) -> TrackModel:
         ns = _sections(full, geometry, nx, variable)
         phi_v = shear_parameter(E, es["i_vertical_m4"], G, es["shear_area_vertical_m2"], le)
         phi_l = shear_parameter(E, es["i_lateral_m4"], G, es["shear_area_lateral_m2"], le)
-        d = rail_dofs[r][k0 : k1 + 1]
+        d = lay.rail_dofs[r][k0 : k1 + 1]
         mesh = RailMesh(
-            name=r, y_m=float(y_of[r]), node_x_m=nx.copy(),
+            name=r, y_m=float(lay.y_of[r]), node_x_m=nx.copy(),
             dof_w=d[:, 0].copy(), dof_theta=d[:, 1].copy(), dof_v=d[:, 2].copy(), dof_psi=d[:, 3].copy(),
             elem_length_m=le, elem_area_m2=es["area_m2"], elem_i_vertical_m4=es["i_vertical_m4"],
             elem_i_lateral_m4=es["i_lateral_m4"], elem_shear_area_vertical_m2=es["shear_area_vertical_m2"],
@@ -419,9 +314,14 @@ def build_track(turnout: Turnout) -> TrackModel:
             Mt.add_blocks(dofs, consistent_mass_matrix(rho, es["area_m2"], i_m4, phi, le))
             np.add.at(mass_lumped, dofs, lumped_mass(rho, es["area_m2"], i_m4, phi, le))
         vertical.append(mesh.dof_w)
-    rails = {m.name: m for m in meshes}
+    return meshes
 
-    # ---- baseplates, pads, fasteners
+
+def _add_baseplates(t: Turnout, lay: _Layout, Kt: _Triplets, Mt: _Triplets, Ct: _Triplets,
+                    mass_lumped: np.ndarray, vertical: list[np.ndarray]) -> None:
+    """At every sleeper: the baseplates (single-rail: a rigid mass; multi-rail: a Timoshenko
+    beam across the track on a Winkler plate pad), rail pads and lateral fasteners."""
+    E, G, rho = t.youngs_modulus_pa, t.shear_modulus_pa, t.density_kg_m3
     bp_area = t.baseplate_width_m * t.baseplate_thickness_m
     bp_i = t.baseplate_width_m * t.baseplate_thickness_m**3 / 12.0
     bp_as = 5.0 / 6.0 * bp_area  # rectangle, Timoshenko shear coefficient 5/6
@@ -429,14 +329,12 @@ def build_track(turnout: Turnout) -> TrackModel:
     krp, crp = t.rail_pad_vertical_stiffness_n_per_m, t.rail_pad_vertical_damping_n_s_per_m
     kpp, cpp = t.plate_pad_vertical_stiffness_n_per_m, t.plate_pad_vertical_damping_n_s_per_m
     kfl, cfl = t.fastener_lateral_stiffness_n_per_m, t.fastener_lateral_damping_n_s_per_m
-
-    def rail_node(r: str, k: int) -> np.ndarray:
-        return rail_dofs[r][k]
-
-    for k in np.flatnonzero(is_sleeper):
-        present = [r for r in RAIL_NAMES if rail_dofs[r][k, 0] >= 0]
+    rail_node = lay.rail_node
+    for k in np.flatnonzero(lay.is_sleeper):
+        present = [r for r in RAIL_NAMES if lay.rail_dofs[r][k, 0] >= 0]
         # plain-side single baseplate
-        for plate, rails_here in ((plate_plain[k], ["plain"]), (plate_frog_single[k], [r for r in present if r in frog_rails])):
+        for plate, rails_here in ((lay.plate_plain[k], ["plain"]),
+                                  (lay.plate_frog_single[k], [r for r in present if r in _FROG_RAILS])):
             if plate < 0:
                 continue
             mass_lumped[plate] += m_single
@@ -448,8 +346,8 @@ def build_track(turnout: Turnout) -> TrackModel:
                 w = rail_node(r, k)[0]
                 Kt.add_spring(w, plate, krp)
                 Ct.add_spring(w, plate, crp)
-        if k in plate_frog:
-            y_nodes, dofs, where = plate_frog[k]
+        if k in lay.plate_frog:
+            y_nodes, dofs, where = lay.plate_frog[k]
             le = np.diff(y_nodes)
             edofs = np.concatenate([dofs[:-1], dofs[1:]], axis=1)  # [w_i, φ_i, w_j, φ_j]
             phi = shear_parameter(E, bp_i, G, bp_as, le)
@@ -470,30 +368,31 @@ def build_track(turnout: Turnout) -> TrackModel:
                 Kt.add_spring(w, int(dofs[node, 0]), krp)
                 Ct.add_spring(w, int(dofs[node, 0]), crp)
         for r in present:
-            if r == "point" and st_x[k] < t.point_fastened_from_m - 1e-9:
+            if r == "point" and lay.st_x[k] < t.point_fastened_from_m - 1e-9:
                 continue
             v = rail_node(r, k)[2]
             Kt.add_spring(v, -1, kfl)
             Ct.add_spring(v, -1, cfl)
 
-    # ---- frog connections
-    def both(r1: str, r2: str, k: int) -> bool:
-        return rail_dofs[r1][k, 0] >= 0 and rail_dofs[r2][k, 0] >= 0
 
+def _add_frog_connections(t: Turnout, lay: _Layout, Kt: _Triplets, Ct: _Triplets) -> tuple[int, int, int]:
+    """Point rail to wing rail: head contact over the front, jacking blocks, heel bolts (to
+    both wing rails); returns how many of each were placed."""
+    rail_node, both = lay.rail_node, lay.both
     n_contact = n_jack = n_bolt = 0
-    for k in np.flatnonzero(is_sleeper):
-        if t.head_contact_start_m - 1e-9 <= st_x[k] <= t.head_contact_end_m + 1e-9 and both("point", "wing", k):
+    for k in np.flatnonzero(lay.is_sleeper):
+        if t.head_contact_start_m - 1e-9 <= lay.st_x[k] <= t.head_contact_end_m + 1e-9 and both("point", "wing", k):
             Kt.add_spring(rail_node("point", k)[2], rail_node("wing", k)[2], t.head_contact_lateral_stiffness_n_per_m)
             Ct.add_spring(rail_node("point", k)[2], rail_node("wing", k)[2], t.head_contact_lateral_damping_n_s_per_m)
             n_contact += 1
     for x in t.jacking_block_x_m:
-        k = station(x)
+        k = lay.station(x)
         if both("point", "wing", k):
             Kt.add_spring(rail_node("point", k)[2], rail_node("wing", k)[2], t.jacking_block_lateral_stiffness_n_per_m)
             Ct.add_spring(rail_node("point", k)[2], rail_node("wing", k)[2], t.jacking_block_lateral_damping_n_s_per_m)
             n_jack += 1
     for x in t.heel_block_x_m:
-        k = station(x)
+        k = lay.station(x)
         for other in ("wing", "wing_far"):
             if not both("point", other, k):
                 continue
@@ -503,8 +402,15 @@ def build_track(turnout: Turnout) -> TrackModel:
             Ct.add_spring(p[0], o[0], t.bolt_damping_n_s_per_m)
             Ct.add_spring(p[2], o[2], t.bolt_damping_n_s_per_m)
             n_bolt += 1
+    return n_contact, n_jack, n_bolt
 
-    # ---- non-reflecting ends
+
+def _close_ends(t: Turnout, lay: _Layout, rails: dict[str, RailMesh], Kt: _Triplets, Ct: _Triplets) -> None:
+    """Non-reflecting ends: the stiffness of a semi-infinite beam on the same foundation
+    (Hetényi) at every rail end, and a damping layer ramping up towards the running rails'
+    ends."""
+    E, G = t.youngs_modulus_pa, t.shear_modulus_pa
+    a, h = t.sleeper_spacing_m, lay.h
     kv_found, kl_found = support_stiffness_per_m(t)
     ends = [("plain", 0, -1), ("plain", -1, +1), ("wing", 0, -1), ("point", -1, +1), ("wing_far", 0, -1)]
     for r, idx, side in ends:
@@ -528,12 +434,45 @@ def build_track(turnout: Turnout) -> TrackModel:
             for dofs in (m.dof_w[sel], m.dof_v[sel]):
                 Ct.add_blocks(dofs[:, None], c[sel][:, None, None])
 
+
+def build_track(turnout: Turnout) -> TrackModel:
+    """Assemble the frog's track model (mass, stiffness, damping) once per turnout.
+
+    The stages, in the order their terms are accumulated (which fixes the matrices to the
+    last bit): the station grid and DOF numbering (:func:`_layout`), the rails
+    (:func:`_add_rails`), baseplates, pads and fasteners (:func:`_add_baseplates`), the
+    frog's connections (:func:`_add_frog_connections`) and the non-reflecting ends
+    (:func:`_close_ends`).
+
+    Parameters
+    ----------
+    turnout : Turnout
+        Validated parameters (see :meth:`Turnout.default`).
+
+    Returns
+    -------
+    TrackModel
+    """
+    if not isinstance(turnout, Turnout):
+        raise ParameterError(f"build_track: expected a Turnout, got {type(turnout).__name__}")
+    t = turnout
+    lay = _layout(t)
+    ndof = lay.ndof
+    Kt, Mt, Ct = _Triplets(), _Triplets(), _Triplets()
+    mass_lumped = np.zeros(ndof)
+    vertical: list[np.ndarray] = []
+    meshes = _add_rails(t, lay, Kt, Mt, mass_lumped, vertical)
+    rails = {m.name: m for m in meshes}
+    _add_baseplates(t, lay, Kt, Mt, Ct, mass_lumped, vertical)
+    n_contact, n_jack, n_bolt = _add_frog_connections(t, lay, Kt, Ct)
+    _close_ends(t, lay, rails, Kt, Ct)
+
     K = Kt.matrix(ndof)
     M = Mt.matrix(ndof)
     C = Ct.matrix(ndof)
     track = TrackModel(
         turnout=t, rails=tuple(meshes), ndof=ndof, mass_lumped=mass_lumped, M=M, K=K, C=C,
-        vertical_dofs=np.unique(np.concatenate(vertical)), sleeper_x_m=st_x[is_sleeper].copy(),
+        vertical_dofs=np.unique(np.concatenate(vertical)), sleeper_x_m=lay.st_x[lay.is_sleeper].copy(),
         n_baseplate_dofs=int(ndof - 4 * sum(m.n_nodes for m in meshes)),
     )
     log.info(
@@ -541,58 +480,3 @@ def build_track(turnout: Turnout) -> TrackModel:
         ndof, K.nnz, track.bandwidth(), n_contact, n_jack, n_bolt,
     )
     return track
-
-
-# ------------------------------------------------------------------------------ loads --
-def load_vector(track: TrackModel, loads: Sequence[tuple[str, float, float]]) -> np.ndarray:
-    """Nodal load vector (ndof,) of vertical point loads ``(rail, x_m, force_n)`` (down +).
-
-    A load inside an element is distributed with the element's interdependent
-    (Timoshenko) shape functions, the work-equivalent nodal load.
-    """
-    f = np.zeros(track.ndof)
-    for i, item in enumerate(loads):
-        try:
-            rail, x, force = item
-        except (TypeError, ValueError):
-            raise ParameterError(f"load {i}: expected (rail, x_m, force_n), got {item!r}") from None
-        force = check_number(f"load {i} force (N)", force)
-        e, xi = track.locate(rail, x)
-        r = track.rail(rail)
-        n = hermite_shape(xi, float(r.elem_length_m[e]), float(r.elem_phi_vertical[e]))
-        dofs = r.element_vertical_dofs()[e]
-        np.add.at(f, dofs, force * n)
-    return f
-
-
-def _factor(track: TrackModel):
-    lu = track._cache.get("K_lu")
-    if lu is None:
-        lu = spla.splu(track.K.tocsc())
-        track._cache["K_lu"] = lu
-    return lu
-
-
-def static_solve(track: TrackModel, loads: Sequence[tuple[str, float, float]]) -> np.ndarray:
-    """Static displacements u (ndof,) under vertical point loads (sparse direct solve).
-
-    Parameters
-    ----------
-    track : TrackModel
-    loads : sequence of (rail name, x_m, force_n)
-        Vertical forces, positive **down**, at any x on the named rail.
-    """
-    return _factor(track).solve(load_vector(track, loads))
-
-
-def gravity_force(track: TrackModel, g_m_per_s2: float = GRAVITY_M_PER_S2, *, consistent: bool = True) -> np.ndarray:
-    """Self-weight load vector (ndof,) of rails and baseplates (down +).
-
-    ``consistent=True`` uses ``M @ e_z g`` (work-equivalent, for the static equilibrium
-    the dynamics starts from); ``False`` the lumped masses.  The two give the same total.
-    """
-    ez = np.zeros(track.ndof)
-    ez[track.vertical_dofs] = 1.0
-    if consistent:
-        return track.M @ ez * g_m_per_s2
-    return track.mass_lumped * ez * g_m_per_s2

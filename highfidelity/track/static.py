@@ -16,8 +16,8 @@ from typing import Sequence
 import numpy as np
 
 from ..params import ParameterError, check_number
-from .assembly import TrackModel, static_solve
 from .beam import hermite_shape, stiffness_matrix
+from .model import TrackModel, static_solve
 from .stress import build_stress_recovery
 
 __all__ = ["StaticResult", "static_check", "track_summary"]

@@ -67,7 +67,7 @@ def test_dip_gives_jenkins_p2_force():
 
     from highfidelity.case import Case
     from highfidelity.solver.runner import Solver
-    from highfidelity.track.assembly import static_solve
+    from highfidelity.track.model import static_solve
 
     x0, ramp, alpha = 12.0, 1.0, 0.0025
     dip = (np.array([x0 - ramp, x0, x0 + ramp]), np.array([0.0, alpha * ramp, 0.0]))

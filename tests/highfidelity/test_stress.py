@@ -169,7 +169,8 @@ def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
 
     from highfidelity.geometry.point_rail import PointRailGeometry
     from highfidelity.track.stress import build_point_rail_sections, fixed_end_moment
-    from highfidelity.track.assembly import build_track, static_solve
+    from highfidelity.track.assembly import build_track
+    from highfidelity.track.model import static_solve
     from highfidelity.geometry.turnout import Turnout
 
     t = Turnout.default()

@@ -8,14 +8,8 @@ import scipy.sparse.linalg as spla
 from highfidelity.params import ParameterError
 from highfidelity.geometry.point_rail import PointRailGeometry
 from highfidelity.geometry.sections import chn60
-from highfidelity.track.assembly import (
-    build_track,
-    gravity_force,
-    hetenyi_end_stiffness,
-    load_vector,
-    static_solve,
-    support_stiffness_per_m,
-)
+from highfidelity.track.assembly import build_track, hetenyi_end_stiffness, support_stiffness_per_m
+from highfidelity.track.model import gravity_force, load_vector, static_solve
 from highfidelity.geometry.turnout import Turnout
 
 

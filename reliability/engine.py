@@ -1,3 +1,4 @@
+# Size: over 500 lines: the streaming life engine and its numba kernels, one algorithm (issue 12 owns it).
 """Streaming probabilistic life engine: millions of random operating conditions through a
 stress predictor (the surrogate) and the S–N/Goodman/Miner life model, in bounded memory.
 
@@ -528,6 +529,7 @@ def run_life_analysis(
     sections_m: Sequence[float] | None = None,
     progress: Callable[[int], object] | None = None,
 ) -> LifeResult:
+    # Long: one streaming pass over the sample batches with its accumulators local (the engine's algorithm is issue 12's).
     """Distribution of fatigue life over random operating conditions, streamed.
 
     Parameters

@@ -116,6 +116,7 @@ def life_query(
     pf_samples: int | None = None,
     progress=None,
 ) -> tuple[dict, object]:
+    # Long: every option checked first, then the query and its JSON answer, so the order of the checks stays visible.
     """Run a life query; returns ``(json_dict, LifeResult)``.
 
     The JSON holds the engine's summary (per survival level: critical section, life

@@ -1,3 +1,4 @@
+# Size: over 500 lines: three rare-event methods (FORM design points, mixture IS, subset simulation) sharing one limit-state and result type.
 """Small failure probabilities ``P[g(U) ≤ 0]`` in standard normal space.
 
 ``U ~ N(0, I_d)``; map to physical inputs with
@@ -429,6 +430,7 @@ def mixture_importance_sampling(
         defensive: float = 0.1, max_components: int = 20, refine: int = 2,
         batch_size: int = 100_000, confidence: float = 0.95,
         form_kwargs: dict | None = None) -> RareEventResult:
+    # Long: the method's stages (design points, mixture, refinement, estimate) in the order of the algorithm.
     """Importance sampling with a mixture centred on every design point found.
 
     The importance density is ``h(u) = α φ(u) + (1 − α) Σ_k w_k φ(u − u*_k)``, the
@@ -603,6 +605,7 @@ def _mixture_is_pass(g, d, n, rng, pts, alpha, bs, conf, far):
 def subset_simulation(g: LimitState, d: int, n_per_level: int = 2000, *, seed: SeedLike = None,
                       p0: float = 0.1, max_levels: int = 20, confidence: float = 0.95,
                       rho: float = 0.8) -> RareEventResult:
+    # Long: Au & Beck's algorithm as one loop over the levels, in the paper's order.
     """Subset simulation (Au & Beck 2001) with conditional sampling MCMC (Papaioannou 2015).
 
     Parameters

@@ -1,3 +1,4 @@
+# Size: over 500 lines: the report's data builder, its figures and the HTML renderer (the renderer is to become a jinja2 template).
 """The engineer's report: one self-contained HTML page, the JSON behind it, and the figures.
 
 ``frog report`` answers the three questions of DESIGN §1 for both vehicles on one page
@@ -325,6 +326,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
                  command: str | None = None, progress=None,
                  target_years: float = REPORT_TARGET_YEARS,
                  pf_samples: int | None = None) -> dict[str, Any]:
+    # Long: the report's stages in order (passage, life, Sobol', validation, mix, figures), each writing its block of report.json.
     """Compute everything the report shows, write ``report.json``, the PNGs and ``report.html``.
 
     Parameters
@@ -694,6 +696,7 @@ def _e(s: Any) -> str:
 
 
 def render_html(report: Mapping[str, Any], out: str | Path) -> str:
+    # Long: the page in reading order, one element per statement; every number through _Page.num.
     """The self-contained page for ``report`` (figures read from ``out``)."""
     pg = _Page(report, Path(out))
     w, num = pg.w, pg.num

@@ -1,3 +1,4 @@
+# Size: over 500 lines: spot-check cases, the comparison, its figures and the pipeline of one verdict.
 """Spot checks of the surrogate against the full solver: what ``frog validate`` answers.
 
 For each vehicle, N cases are drawn (:func:`spot_check_cases`), run through the
@@ -244,6 +245,7 @@ def _stats(a: np.ndarray) -> dict[str, float | None]:
 def compare(model, dataset, *, labels: Sequence[str] | None = None,
             tolerances: Tolerances | None = None, life_settings: LifeSettings | None = None,
             z: Sequence[Sequence[float]] | None = None) -> dict[str, Any]:
+    # Long: every metric of the verdict from the same aligned solver and surrogate arrays.
     """Compare the surrogate with the solver's results on the same cases.
 
     Parameters
@@ -621,6 +623,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
              life_settings: LifeSettings | None = None, settings=None,
              progress: bool = False, models: Mapping[str, Any] | None = None,
              figures: bool = True) -> dict[str, Any]:
+    # Long: the verdict's pipeline per vehicle: cases, solver runs, comparison, figures, summary.
     """Spot-check the surrogate(s) against the solver; writes ``out/validation.json``.
 
     Parameters

@@ -82,6 +82,7 @@ def _defaults() -> dict:
 
 
 def _cmd_train(args) -> int:
+    # Long: the command's sequence: cheap checks before the heavy imports, train, save, plots, print.
     from highfidelity.params import check_number
 
     # the counts are checked before the heavy imports and the (possibly large) dataset

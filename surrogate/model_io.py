@@ -77,6 +77,7 @@ def save_model(model: SurrogateModel, directory: str | Path) -> Path:
 
 def load_model(directory: str | Path, *, sections_m=None, input_names=None,
                vehicle: str | None = None) -> SurrogateModel:
+    # Long: every refusal of a damaged or foreign model, in the order the files are read.
     """Load and verify a saved surrogate.
 
     Parameters

@@ -137,6 +137,7 @@ def train_surrogate(train, test=None, *, trials: int = DEFAULT_TRIALS,
                     interval_level: float = DEFAULT_LEVEL,
                     distill_samples: int | None = DEFAULT_DISTILL_SAMPLES,
                     progress=None) -> TrainingResult:
+    # Long: the training run's stages in order (split, tune, ensemble, calibrate, distil, baselines, learning curve) sharing one split.
     """Train, evaluate and describe a surrogate (see the module notes).
 
     Parameters

@@ -169,3 +169,24 @@ def test_only_the_command_layer_prints():
 def test_every_module_imports(name):
     """Every module imports on its own (a broken import fails here, loudly)."""
     importlib.import_module(name)
+
+
+#: The limits a reader can hold in view (issue 13); a longer one says why at its top.
+MAX_FILE_LINES, MAX_FUNCTION_LINES = 500, 80
+
+
+def test_long_files_and_functions_say_why():
+    """A source file over ~500 lines carries ``# Size: …`` in its first line, a function over
+    80 lines ``# Long: …`` as the first line of its body."""
+    bad = []
+    for name, path in MODULES.items():
+        lines = path.read_text().splitlines()
+        if len(lines) > MAX_FILE_LINES + 20 and not lines[0].startswith("# Size:"):
+            bad.append(f"{path.relative_to(ROOT)}: {len(lines)} lines")
+        for node in ast.walk(ast.parse("\n".join(lines))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                first = node.body[0].lineno - 1
+                if n > MAX_FUNCTION_LINES and not lines[first - 1].strip().startswith("# Long:"):
+                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}: {n} lines")
+    assert bad == [], bad

@@ -111,6 +111,7 @@ def _wing_offset_m(x: np.ndarray, geom: PointRailGeometry) -> np.ndarray:
 
 
 def build_cone_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehicle: Vehicle) -> ConeContactGeometry:
+    # Long: one pass over the rails that fills every column of a rail's table together.
     """Tabulate the contact geometry of ``vehicle`` on ``track``'s rails."""
     tape = vehicle.tape_circle_half_spacing_m
     lam = vehicle.wheel_conicity

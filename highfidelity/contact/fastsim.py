@@ -31,6 +31,7 @@ FASTSIM_NY = 10
 # =========================================================================================
 @njit(cache=True)
 def fastsim(a, b, xi, eta, phi, mu_n, G, c11, c22, c23, n_x, n_y):
+    # Long: a numba kernel, one pass over the grid: split, it would add calls in the integrator's hot path.
     """Kalker's simplified theory (FASTSIM): tangential forces and spin moment on the wheel.
 
     Simplified theory ([K82]): the surface displacement difference is ``u = L p`` with the

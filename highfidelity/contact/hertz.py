@@ -142,6 +142,7 @@ def hertz_constants(
     young_modulus_pa: float = YOUNG_MODULUS_PA,
     poisson: float = POISSON,
 ) -> HertzConstants:
+    # Long: half of it is the numpydoc docstring; the body is one vectorised computation.
     """Hertz constants of wheel–rail contact points (exact elliptic-integral solution).
 
     The wheel and rail surfaces near the contact point are second-order surfaces with

@@ -226,6 +226,7 @@ def _rail_x_grid(name: str, track: TrackModel, geom: PointRailGeometry, dip=None
 
 def build_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehicle: Vehicle,
                            plain_rail_dip=None) -> ContactGeometry:
+    # Long: one pass over the rails that fills every column of a rail's table together.
     """Tabulate the contact geometry of ``vehicle``'s wheel profile on ``track``'s rails.
 
     ``plain_rail_dip``: optional ``(x_m, depth_m)`` arrays, a prescribed vertical

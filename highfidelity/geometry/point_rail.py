@@ -1,3 +1,4 @@
+# Size: over 500 lines: the point-rail geometry and its file format, kept whole (another branch edits it).
 """Geometry of the movable point rail of the frog: running-top tables and variable section.
 
 The point rail of a 1:N movable-point frog is planed from a full rail (CHN60 by default):

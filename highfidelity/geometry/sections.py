@@ -1,3 +1,4 @@
+# Size: over 500 lines: polygon section properties and the CHN60 outline built from its drawing.
 """Cross-section properties of rails by polygon integration.
 
 A section is a simple polygon of ``(y, z)`` vertices in metres: ``y`` lateral, ``z``

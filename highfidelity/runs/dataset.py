@@ -132,6 +132,7 @@ def write_dataset(directory: str | Path, rows: list[dict], failures: list[dict],
 
 
 def load_dataset(directory: str | Path) -> Dataset:
+    # Long: every refusal of a damaged or foreign dataset, in the order the files are read.
     """Load and validate a dataset directory.
 
     Raises

@@ -1,3 +1,4 @@
+# Size: over 500 lines: the resumable Dask generation: worker task, part files, run file, consolidation.
 """Run the solver over a design on Dask distributed, losing nothing, and build the dataset.
 
 ``run_design(design, out_dir)`` is the library call behind ``frog generate``:
@@ -433,6 +434,7 @@ def run_design(design_path: str | Path, out_dir: str | Path, *, scheduler: str |
                workers: int | None = None, settings=None, turnout=None, progress: bool = True,
                retry_failed: bool = False, cycle_floor_mpa: float = 0.0,
                command: str | None = None) -> dict[str, Any]:
+    # Long: the resume logic (scan parts, check run.json, compute, consolidate) in one place, so every crash point is visibly handled.
     """Run every case of a design that has no result yet, then write the dataset.
 
     Parameters

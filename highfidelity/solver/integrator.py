@@ -236,6 +236,7 @@ def _lookup(table, k, ny, tx, ty):
 @njit(cache=True)
 def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
                    tang, update_tangential):
+    # Long: a numba kernel, one loop over the contacts: split, it would add calls in the hot path.
     """Wheel–rail contact forces of every candidate, added to ft (track) and fv (vehicle).
 
     Profile model: geometry from the tables of :mod:`highfidelity.contact.tables`,
@@ -409,6 +410,7 @@ def _state_status(u, q, q_static, sim):
 
 @njit(cache=True)
 def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
+    # Long: a numba kernel, the time loop: split, it would add calls in the hot path.
     """March the coupled system ``sim.nsteps`` steps from the given state (in place).
 
     Returns ``(status, steps_done)``; status is one of the ``STATUS_*`` codes.  Stress at

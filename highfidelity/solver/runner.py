@@ -257,6 +257,7 @@ class Solver:
 
     # -------------------------------------------------------------------- run --
     def run(self, case: Case) -> Passage:
+        # Long: one passage: the initial state, the kernel call and the post-processing of its outputs.
         if case.vehicle != self.vehicle_name:
             raise ParameterError(f"case.vehicle: {case.vehicle!r} does not match this solver's "
                                  f"{self.vehicle_name!r}")

@@ -98,6 +98,7 @@ def static_check(
     load_n: float | None = None,
     axle_loads_n: Sequence[tuple[float, float]] | None = None,
 ) -> StaticResult:
+    # Long: argument checks, the solve and every quantity frog static reports.
     """Static vertical wheel loads on one rail: deflections and rail-bottom stress.
 
     Parameters

@@ -21,6 +21,7 @@ def _fmt_life(v) -> str:
 
 
 def _cmd_life(args) -> int:
+    # Long: frog life's text output, line by line.
     from ..life import life_query
     from ..sn import LifeSettings
 

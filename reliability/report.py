@@ -1,4 +1,4 @@
-# Size: over 500 lines: the report's data builder, its figures and the HTML renderer (the renderer is to become a jinja2 template).
+# Size: over 500 lines: report.json's builder (build_report's stages) and its figures; the page itself is a jinja2 template.
 """The engineer's report: one self-contained HTML page, the JSON behind it, and the figures.
 
 ``frog report`` answers the three questions of DESIGN §1 for both vehicles on one page
@@ -16,8 +16,10 @@ that can be read without the tool:
    against the tolerances), the surrogate's own held-out test metrics, and every setting,
    seed and checksum that produced the page.
 
-Single source of truth: every number on the page is read from the report's JSON
-(``report.json``) by its JSON pointer when the HTML is written, and carries it in a
+Single source of truth: :func:`build_report` builds the data (``report.json``) and
+:func:`render_html` renders the page from the jinja2 template
+``reliability/templates/report.html.j2`` (package data), fed with that data only: every
+number on the page is read from ``report.json`` by its JSON pointer when the HTML is written, and carries it in a
 ``data-key`` attribute (``<span class="num" data-key="/vehicles/freight/...">``), so a
 reader (or a test) can check any number against the file.  Percentages are shown ×100
 (``data-scale="100"``).  Figures are embedded as base64 PNG and written as files.
@@ -42,6 +44,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+from markupsafe import Markup
 
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError, check_number
@@ -656,341 +659,66 @@ table.inputs{table-layout:fixed;width:100%}table.inputs th{font-weight:500;font-
 
 
 class _Page:
-    """Builds the HTML; every number comes from the report by its JSON pointer."""
+    """What the template calls: every number comes from the report by its JSON pointer."""
 
     def __init__(self, report: Mapping[str, Any], out: Path):
         self.r = report
         self.out = out
-        self.parts: list[str] = []
 
-    def w(self, s: str) -> None:
-        self.parts.append(s)
-
-    def num(self, ptr: str, spec: str = ".3g", scale: float = 1.0, unit: str = "") -> str:
+    def num(self, ptr: str, spec: str = ".3g", scale: float = 1.0, unit: str = "") -> Markup:
         v = resolve_pointer(self.r, ptr)
         attrs = f'class="num" data-key="{html.escape(ptr)}"'
         if scale != 1.0:
             attrs += f' data-scale="{scale:g}"'
         if v is None:
-            return f'<span {attrs} data-null="1">∞</span>'
+            return Markup(f'<span {attrs} data-null="1">∞</span>')
         if isinstance(v, bool):
             raise TypeError(f"{ptr} is a bool, not a number")
         text = format(float(v) * scale, spec) if spec != "d" else str(int(v))
-        return f'<span {attrs}>{text}</span>{unit}'
+        return Markup(f'<span {attrs}>{text}</span>') + unit
 
-    def fig(self, key: str, caption: str) -> str:
+    def fig(self, key: str, caption: str) -> Markup:
         rel = self.r["figures"].get(key)
         if rel is None:
-            return ""
+            return Markup("")
         data = base64.b64encode((self.out / rel).read_bytes()).decode("ascii")
-        return (f'<figure><img alt="{html.escape(key)}" data-figure="{html.escape(key)}" '
-                f'src="data:image/png;base64,{data}"><figcaption>{html.escape(caption)} '
-                f'(<code>{html.escape(rel)}</code>)</figcaption></figure>')
-
-    def html(self) -> str:
-        return "".join(self.parts)
+        return Markup(f'<figure><img alt="{html.escape(key)}" data-figure="{html.escape(key)}" '
+                      f'src="data:image/png;base64,{data}"><figcaption>{html.escape(caption)} '
+                      f'(<code>{html.escape(rel)}</code>)</figcaption></figure>')
 
 
-def _e(s: Any) -> str:
-    return html.escape(str(s))
+def _pointer(*parts) -> str:
+    """:func:`_ptr` of the parts, a tuple part spliced in (the template's ``p``)."""
+    flat = []
+    for part in parts:
+        flat.extend(part if isinstance(part, tuple) else (part,))
+    return _ptr(*flat)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+#: The page's template (package data), rendered by :func:`render_html`.
+TEMPLATE = "templates/report.html.j2"
 
 
 def render_html(report: Mapping[str, Any], out: str | Path) -> str:
-    # Long: the page in reading order, one element per statement; every number through _Page.num.
-    """The self-contained page for ``report`` (figures read from ``out``)."""
+    """The self-contained page for ``report`` (figures read from ``out``): the jinja2
+    template :data:`TEMPLATE` fed with report.json's content, every number through
+    :meth:`_Page.num` (so each carries its JSON pointer)."""
+    from importlib import resources
+
+    import jinja2
+
     pg = _Page(report, Path(out))
-    w, num = pg.w, pg.num
-    r = report
-    levels = list(next(iter(r["vehicles"].values()))["life"].keys())
-    w("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-      "<title>frog-fatigue report</title><style>" + _CSS + "</style></head><body><main>")
-    w("<h1>Fatigue life of the movable point rail of a turnout frog</h1>")
-    w(f"<p class='sub'>frog-fatigue {_e(r['solver_version'])} · generated {_e(r['created_utc'])} · "
-      f"<code>{_e(r['command'])}</code></p>")
-
-    # ---- summary
-    w("<h2>Summary</h2>")
-    w("<p>Rail-bottom bending stress of the point rail from the high-fidelity vehicle–turnout "
-      "solver; fatigue life from a neural-network surrogate of it over random operating "
-      "conditions, with the S–N curves of 60 kg/m rail (Goodman mean-stress correction, "
-      "Miner's rule).  Life in years for the traffic stated below.</p>")
-    w("<table><tr><th class='l'>traffic</th><th>critical section [m]</th>"
-      "<th>nominal peak stress [MPa]</th>"
-      + "".join(f"<th>median life, {lv} % survival [years]</th>" for lv in levels)
-      + "<th>1 % quantile, 99.99 % survival [years]</th></tr>")
-    last = levels[-1]
-    for v, d in r["vehicles"].items():
-        w(f"<tr><td class='l'>{_e(d['title'])} alone</td>"
-          f"<td>{num(_ptr('vehicles', v, 'life', levels[0], 'critical_section_m'), '.2f')}</td>"
-          f"<td>{num(_ptr('vehicles', v, 'passage', 'max_peak_stress_mpa'), '.1f')}</td>"
-          + "".join(f"<td>{num(_ptr('vehicles', v, 'life', lv, 'life_years_quantiles', 'p50'))}</td>"
-                    for lv in levels)
-          + f"<td>{num(_ptr('vehicles', v, 'life', last, 'life_years_quantiles', 'p1'))}</td></tr>")
-    w(f"<tr><td class='l'><b>traffic mix</b></td>"
-      f"<td>{num(_ptr('mix', 'life', levels[0], 'critical_section_m'), '.2f')}</td><td>–</td>"
-      + "".join(f"<td><b>{num(_ptr('mix', 'life', lv, 'life_years_quantiles', 'p50'))}</b></td>"
-                for lv in levels)
-      + f"<td>{num(_ptr('mix', 'life', last, 'life_years_quantiles', 'p1'))}</td></tr></table>")
-    tr = r["mix"]["traffic"] or {}
-    w("<p>Traffic: " + ", ".join(
-        f"{_e(k)} {num(_ptr('mix', 'traffic', k, 'vehicles_per_day'), 'g')} vehicles/day" for k in tr)
-      + f"; every passage draws its own operating conditions.  "
-      f"{num('/samples', ',.0f')} Monte Carlo samples per query, seed {num('/seed', 'd')}.</p>")
-    val = r.get("validation")
-    if val:
-        cls = "pass" if val["passed"] else "fail"
-        w(f"<p>Validation against the full solver: <span class='{cls}'>"
-          f"{'PASSED' if val['passed'] else 'FAILED'}</span> on {num('/validation/spot_checks', 'd')} "
-          f"spot checks (relative stress error p95 {num('/validation/stress_rel_error_p95', '.2f', 100)} %, "
-          f"max {num('/validation/stress_rel_error_max', '.2f', 100)} %; life error max "
-          f"{num('/validation/life_log10_error_max', '.3f')} decades).</p>")
-    else:
-        w("<p class='note'>No validation against the solver was found: run <code>frog validate</code> "
-          "and then <code>frog report</code> again (or pass <code>--validation FILE</code>).</p>")
-
-    # ---- per vehicle
-    for v, d in r["vehicles"].items():
-        base = ("vehicles", v)
-        w(f"<h2>{_e(d['title'])}</h2>")
-        w(f"<h3>One passage at the nominal inputs (high-fidelity solver)</h3>")
-        w(f"<p>Peak rail-bottom stress {num(_ptr(*base, 'passage', 'max_peak_stress_mpa'), '.1f')} MPa at "
-          f"x = {num(_ptr(*base, 'passage', 'critical_section_m'), '.2f')} m from the point-rail tip; "
-          f"{num(_ptr(*base, 'passage', 'steps'), 'd')} steps of "
-          f"{num(_ptr(*base, 'passage', 'dt_s'), '.1e')} s, {num(_ptr(*base, 'passage', 'dofs'), 'd')} DOF "
-          f"(source: {_e(d['passage']['source'])}).</p>")
-        w("<table class='inputs'><tr>" + "".join(f"<th>{_e(n).replace('_', '_<wbr>')}</th>"
-                                                 for n in INPUT_NAMES) + "</tr><tr>"
-          + "".join(f"<td>{num(_ptr(*base, 'passage', 'inputs', n), '.4g')}</td>" for n in INPUT_NAMES)
-          + "</tr></table>")
-        ps = d["passage"]
-        start = (f"the point rail takes the leading frog-side wheel at x = "
-                 f"{num(_ptr(*base, 'passage', 'transfer_start_x_m'), '.2f')} m"
-                 if ps.get("transfer_start_x_m") is not None else "the point rail never takes the wheel")
-        w(f"<p>Peak wheel load {num(_ptr(*base, 'passage', 'peak_wheel_load_factor'), '.2f')} × static; "
-          f"longest wheel flight {num(_ptr(*base, 'passage', 'max_wheel_flight_ms'), '.1f')} ms; "
-          f"{start}.</p>")
-        g = (*base, "geometry")
-        w(f"<h3>The frog as the {_e(d['geometry']['wheel_profile'])} wheel sees it (rigid, unloaded)</h3>")
-        w(f"<p>Transfer from x = {num(_ptr(*g, 'transfer_start_x_m'), '.3f')} m (top width "
-          f"{num(_ptr(*g, 'transfer_start_top_width_mm'), '.1f')} mm) to x = "
-          f"{num(_ptr(*g, 'transfer_end_x_m'), '.3f')} m ({num(_ptr(*g, 'transfer_end_top_width_mm'), '.1f')} mm); "
-          f"the wheel path sinks to {num(_ptr(*g, 'lowest_wheel_path_mm'), '.2f')} mm and turns by "
-          f"{num(_ptr(*g, 'largest_slope_change_mrad'), '.1f')} mrad at x = "
-          f"{num(_ptr(*g, 'largest_slope_change_x_m'), '.2f')} m; equivalent conicity on plain track "
-          f"{num(_ptr(*g, 'equivalent_conicity'), '.3f')}.</p>")
-        w("<div class='grid'>" + pg.fig(f"{v}-wheel_path", "Rigid path of the frog-side wheel "
-                                        "(centred and ±3 mm) and the two rails' gaps")
-          + pg.fig(f"{v}-contact_points", "Contact points on the wing and the point rail") + "</div>")
-        w("<div class='grid'>" + pg.fig(f"{v}-stress_time", "Stress–time at the critical section")
-          + pg.fig(f"{v}-peak_along_rail", "Peak and minimum stress along the point rail; "
-                   "dashed: the surrogate at the same inputs") + "</div>")
-        w("<h3>Stress under random operating conditions (surrogate)</h3>")
-        w(f"<p>{num(_ptr(*base, 'stress_distribution', 'samples'), ',.0f')} samples of the seven inputs "
-          f"(normal, truncated at ±4 sd).  Highest 99th percentile: "
-          f"{num(_ptr(*base, 'stress_distribution', 'max_p99_mpa'), '.1f')} MPa at x = "
-          f"{num(_ptr(*base, 'stress_distribution', 'max_p99_section_m'), '.2f')} m.</p>")
-        w("<div class='grid'>" + pg.fig(f"{v}-stress_boxplot", "Peak stress per section: box 25–75 %, "
-                                        "red line median, whiskers 1–99 %")
-          + pg.fig(f"{v}-sobol", "Sobol' indices of lg(life) at the critical section") + "</div>")
-        w("<h3>Fatigue life</h3>")
-        w("<table><tr><th>survival</th><th>critical section [m]</th><th>0.1 % quantile [years]</th>"
-          "<th>1 %</th><th>5 %</th><th>median</th><th>long-run (1/mean damage)</th>"
-          "<th>calibrated surrogate interval of the median</th>"
-          "<th>ensemble members' min–max of the median</th></tr>")
-        for lv in levels:
-            lb = (*base, "life", lv)
-            iv = d["life"][lv].get("surrogate_interval_life_years")
-            ivs = (f"{num(_ptr(*lb, 'surrogate_interval_life_years', 'p50', 0))} – "
-                   f"{num(_ptr(*lb, 'surrogate_interval_life_years', 'p50', 1))}") if iv else "–"
-            pv = d["life"][lv].get("predictive_interval_life_years")
-            ivs = (f"{num(_ptr(*lb, 'predictive_interval_life_years', 'p50', 0))} – "
-                   f"{num(_ptr(*lb, 'predictive_interval_life_years', 'p50', 1))}"
-                   if pv else "unavailable (uncalibrated model)") + "</td><td>" + ivs
-            w(f"<tr><td>{_e(lv)} %</td><td>{num(_ptr(*lb, 'critical_section_m'), '.2f')}</td>"
-              + "".join(f"<td>{num(_ptr(*lb, 'life_years_quantiles', q))}</td>"
-                        for q in ("p0.1", "p1", "p5", "p50"))
-              + f"<td>{num(_ptr(*lb, 'expected_life_years'))}</td><td>{ivs}</td></tr>")
-        w("</table>")
-        w("<div class='grid'>" + pg.fig(f"{v}-life_along_rail", "Life along the rail: median (solid) and "
-                                        "1 % quantile (dashed) per survival level")
-          + pg.fig(f"{v}-life_histograms", "Histogram of the life at the critical section") + "</div>")
-        w(f"<p>Sensitivity of lg(life) at x = {num(_ptr(*base, 'sobol', 'section_m'), '.2f')} m "
-          f"({num(_ptr(*base, 'sobol', 'n_base'), ',.0f')} base samples, "
-          f"{num(_ptr(*base, 'sobol', 'n_evaluations'), ',.0f')} surrogate evaluations):</p>")
-        w("<table><tr><th class='l'>input</th><th>first order</th><th>95 % interval</th><th>total</th>"
-          "<th>95 % interval</th></tr>")
-        for n in INPUT_NAMES:
-            sp = (*base, "sobol", "indices", n)
-            w(f"<tr><td class='l'>{_e(n)}</td><td>{num(_ptr(*sp, 'first'), '.3f')}</td>"
-              f"<td>{num(_ptr(*sp, 'first_ci', 0), '.3f')} – {num(_ptr(*sp, 'first_ci', 1), '.3f')}</td>"
-              f"<td>{num(_ptr(*sp, 'total'), '.3f')}</td>"
-              f"<td>{num(_ptr(*sp, 'total_ci', 0), '.3f')} – {num(_ptr(*sp, 'total_ci', 1), '.3f')}</td></tr>")
-        w("</table>")
-        n_oor = d["life_query"]["out_of_training_range_samples"].get(v, 0)
-        if n_oor:
-            w(f"<p class='note'>{num(_ptr(*base, 'life_query', 'out_of_training_range_samples', v), ',.0f')} "
-              "life samples lay outside the surrogate's training range (the network extrapolates there).</p>")
-
-    # ---- mix
-    w("<h2>Traffic mix</h2>")
-    w("<table><tr><th>survival</th><th>critical section [m]</th><th>0.1 % quantile [years]</th>"
-      "<th>1 %</th><th>5 %</th><th>median</th><th>long-run (1/mean damage)</th></tr>")
-    for lv in levels:
-        lb = ("mix", "life", lv)
-        w(f"<tr><td>{_e(lv)} %</td><td>{num(_ptr(*lb, 'critical_section_m'), '.2f')}</td>"
-          + "".join(f"<td>{num(_ptr(*lb, 'life_years_quantiles', q))}</td>" for q in ("p0.1", "p1", "p5", "p50"))
-          + f"<td>{num(_ptr(*lb, 'expected_life_years'))}</td></tr>")
-    w("</table>")
-    pfm = r["mix"].get("p_fail_by_method")
-    if pfm:
-        names = {"mc": "Monte Carlo", "is": "importance sampling", "subset": "subset simulation"}
-        w(f"<h3>P(life &lt; {num(_ptr('mix', 'p_fail_by_method', 'target_years'), 'g')} years) "
-          "by method</h3><table><tr><th>survival</th>"
-          + "".join(f"<th>{names[m]}</th>" for m in ("mc", "is", "subset"))
-          + "<th>auto uses</th></tr>")
-        for lv in levels:
-            b = ("mix", "p_fail_by_method", "levels", lv)
-            cells = "".join(
-                f"<td>{num(_ptr(*b, m, 'p'))} [{num(_ptr(*b, m, 'ci', '0'))}, "
-                f"{num(_ptr(*b, m, 'ci', '1'))}]<br><small>{num(_ptr(*b, m, 'surrogate_evaluations'), ',.0f')} "
-                f"evaluations</small>{'<br><small>⚠ ' + _e('; '.join(pfm['levels'][lv][m]['warnings'])) + '</small>' if pfm['levels'][lv][m]['warnings'] else ''}</td>"
-                for m in ("mc", "is", "subset"))
-            w(f"<tr><td>{_e(lv)} %</td>{cells}<td>{_e(names[pfm['levels'][lv]['auto']])} "
-              f"({num(_ptr(*b, 'mc_failures'), ',.0f')} MC failures)</td></tr>")
-        w(f"</table><p class='note'>95 % intervals.  Monte Carlo: {num(_ptr('mix', 'p_fail_by_method', 'mc_samples'), ',.0f')} "
-          "samples, Clopper–Pearson; importance sampling: a mixture around every design point "
-          "found by multi-start FORM; subset simulation: p0 = 0.1, CoV with the chains' "
-          f"correlation.  <code>frog life --target-years T</code> uses Monte Carlo and switches to "
-          f"subset simulation where it sees fewer than {num(_ptr('mix', 'p_fail_by_method', 'min_mc_failures'), 'd')} "
-          "failing samples.</p>")
-    w("<div class='grid'>" + pg.fig("mix-life_along_rail", "Life along the rail, traffic mix")
-      + pg.fig("mix-life_histograms", "Life at the critical section, traffic mix") + "</div>")
-
-    # ---- validation
-    w("<h2>Can the fast answer be trusted?</h2>")
-    if val:
-        w(f"<p>{_e(val['scheme'])}.  Source: <code>{_e(val['source'])}</code>, {_e(val['created_utc'])}.</p>")
-        w("<table><tr><th class='l'>vehicle</th><th>spot checks</th><th>stress error p95 [%]</th>"
-          "<th>stress error max [%]</th><th>critical-section stress error max [%]</th>"
-          "<th>life error max [decades]</th><th>calibrated interval coverage [%]</th>"
-          "<th>members' min–max coverage [%]</th><th class='l'>verdict</th></tr>")
-        for v, vv in val["vehicles"].items():
-            b = ("validation", "vehicles", v)
-            cls = "pass" if vv["passed"] else "fail"
-            w(f"<tr><td class='l'>{_e(v)}</td><td>{num(_ptr(*b, 'spot_checks'), 'd')}</td>"
-              f"<td>{num(_ptr(*b, 'stress_rel_error_p95'), '.2f', 100)}</td>"
-              f"<td>{num(_ptr(*b, 'stress_rel_error_max'), '.2f', 100)}</td>"
-              f"<td>{num(_ptr(*b, 'critical_stress_rel_error_max'), '.2f', 100)}</td>"
-              f"<td>{num(_ptr(*b, 'life_log10_error_max'), '.3f')}</td>"
-              + (f"<td>{num(_ptr(*b, 'interval_coverage'), '.0f', 100)} "
-                 f"(level {num(_ptr(*b, 'interval_level'), '.0f', 100)})</td>"
-                 if vv.get("interval_coverage") is not None else "<td>–</td>")
-              + f"<td>{num(_ptr(*b, 'coverage'), '.0f', 100)}</td>"
-              f"<td class='l {cls}'>{'passed' if vv['passed'] else 'FAILED'}</td></tr>")
-        t = ("validation", "tolerances")
-        w(f"<tr><td class='l'><i>tolerance</i></td><td></td>"
-          f"<td>≤ {num(_ptr(*t, 'stress_rel_error_p95'), '.2f', 100)}</td>"
-          f"<td>≤ {num(_ptr(*t, 'stress_rel_error_max'), '.2f', 100)}</td><td></td>"
-          f"<td>≤ {num(_ptr(*t, 'life_log10_error_max'), '.3f')}</td><td></td>"
-          f"<td>≥ {num(_ptr(*t, 'coverage_min'), '.0f', 100)}</td><td></td></tr></table>")
-        defs = val.get("definitions") or {}
-        w("<ul>" + "".join(f"<li><b>{_e(k)}</b>: {_e(t_)}</li>" for k, t_ in defs.items()) + "</ul>")
-        for v, vv in val["vehicles"].items():
-            if not vv["same_model_as_report"]:
-                w(f"<p class='note'>The {_e(v)} spot checks were made with another surrogate than "
-                  "the one this report uses (different weights): rerun <code>frog validate</code>.</p>")
-            w(f"<h3>Spot checks: {_e(v)}</h3>")
-            w("<div class='grid'>" + pg.fig(f"{v}-validation_parity", "Surrogate vs solver peak stress")
-              + pg.fig(f"{v}-validation_errors", "Signed error along the rail, per spot check") + "</div>")
-            w("<table><tr><th>case</th><th class='l'>kind</th><th>solver peak [MPa]</th>"
-              "<th>surrogate peak [MPa]</th><th>solver x<sub>crit</sub> [m]</th>"
-              "<th>surrogate x<sub>crit</sub> [m]</th><th>critical stress error [%]</th>"
-              "<th>worst section error [%]</th><th>life error [decades]</th>"
-              "<th>members' interval [MPa]</th><th class='l'>inside</th></tr>")
-            for i, c in enumerate(vv["cases"]):
-                b = ("validation", "vehicles", v, "cases", i)
-                w(f"<tr><td>{num(_ptr(*b, 'case_id'), 'd')}</td><td class='l'>{_e(c['label'])}</td>"
-                  f"<td>{num(_ptr(*b, 'solver_max_peak_mpa'), '.2f')}</td>"
-                  f"<td>{num(_ptr(*b, 'surrogate_max_peak_mpa'), '.2f')}</td>"
-                  f"<td>{num(_ptr(*b, 'solver_critical_section_m'), '.2f')}</td>"
-                  f"<td>{num(_ptr(*b, 'surrogate_critical_section_m'), '.2f')}</td>"
-                  f"<td>{num(_ptr(*b, 'critical_stress_rel_error'), '+.2f', 100)}</td>"
-                  f"<td>{num(_ptr(*b, 'stress_rel_error_max'), '.2f', 100)}</td>"
-                  f"<td>{num(_ptr(*b, 'life_log10_error'), '+.3f')}</td>"
-                  f"<td>{num(_ptr(*b, 'member_interval_mpa', 0), '.2f')} – "
-                  f"{num(_ptr(*b, 'member_interval_mpa', 1), '.2f')}</td>"
-                  f"<td class='l'>{'yes' if c['inside_member_interval'] else 'no'}</td></tr>")
-            w("</table>")
-            for k, f in enumerate(vv.get("solver_failures") or []):
-                w(f"<p class='note'>Spot check {num(_ptr('validation', 'vehicles', v, 'solver_failures', k, 'case_id'), 'd')}"
-                  f" ({_e(f['label'])}): the solver gave no result — {_e(f['reason'])}</p>")
-    else:
-        w("<p class='note'>No spot checks against the solver (run <code>frog validate</code>).</p>")
-    w("<h3>The surrogates' held-out test metrics (from training)</h3>")
-    w("<table><tr><th class='l'>vehicle</th><th>R² mean</th><th>R² min</th><th>RMSE [MPa]</th>"
-      "<th>critical-section error p95 [%]</th><th>max [%]</th><th>members</th></tr>")
-    for v, d in r["vehicles"].items():
-        m = d["model"]["metrics"]
-        b = ("vehicles", v, "model", "metrics")
-        cell = (lambda k, spec, sc=1.0: f"<td>{num(_ptr(*b, k), spec, sc)}</td>" if k in m else "<td>–</td>")
-        w(f"<tr><td class='l'>{_e(v)}</td>{cell('r2_mean', '.4f')}{cell('r2_min', '.4f')}"
-          f"{cell('rmse_mpa', '.2f')}{cell('critical_rel_error_p95', '.2f', 100)}"
-          f"{cell('critical_rel_error_max', '.2f', 100)}"
-          f"<td>{num(_ptr('vehicles', v, 'model', 'members'), 'd')}</td></tr>")
-    w("</table>")
-    w("<div class='grid'>" + "".join(pg.fig(f"{v}-training_parity", f"{v}: held-out test runs of the "
-                                             "training (train-surrogate's parity plot)")
-                                      for v in r["vehicles"]) + "</div>")
-
-    # ---- assumptions and settings
-    w("<h2>Assumptions and settings</h2>")
-    ls = r["settings"]["life"]
-    w("<h3>Life model</h3><table class='kv'>")
-    for k in ls:
-        val_ = ls[k]
-        if isinstance(val_, (int, float)) and not isinstance(val_, bool):
-            cellv = num(_ptr("settings", "life", k), "g")
-        elif isinstance(val_, list) and all(isinstance(x, (int, float)) for x in val_):
-            cellv = ", ".join(num(_ptr("settings", "life", k, i), "g") for i in range(len(val_)))
-        else:
-            cellv = _e(val_)
-        w(f"<tr><td>{_e(k)}</td><td class='l'>{cellv}</td></tr>")
-    w("</table>")
-    w("<p>S = a − b lg N per survival level (source Table 2); Goodman: N = 10^((a − k S)/b), "
-      "k = σ<sub>b</sub>/(σ<sub>b</sub> − σ<sub>t</sub> − σ<sub>c</sub>); Miner's rule; in the peak "
-      "definition every passage loads a section <i>cycles_per_passage</i> times at its peak stress.</p>")
-    w("<h3>Random inputs</h3><table><tr><th class='l'>input</th>"
-      + "".join(f"<th>{_e(v)} mean</th><th>CoV</th>" for v in r["vehicles"]) + "</tr>")
-    for n in INPUT_NAMES:
-        w(f"<tr><td class='l'>{_e(n)}</td>" + "".join(
-            f"<td>{num(_ptr('vehicles', v, 'distribution', 'means', n), '.4g')}</td>"
-            f"<td>{num(_ptr('vehicles', v, 'distribution', 'covs', n), 'g')}</td>" for v in r["vehicles"])
-          + "</tr>")
-    w("</table><p>Independent normals truncated at ±"
-      + num(_ptr("vehicles", next(iter(r["vehicles"])), "distribution", "truncation_sigma"), "g")
-      + " standard deviations.</p>")
-    w("<h3>Runs, seeds, models, data</h3><table class='kv'>")
-    w(f"<tr><td>solver version</td><td class='l'>{_e(r['solver_version'])}</td></tr>")
-    w(f"<tr><td>seed</td><td class='l'>{num('/seed', 'd')} (life queries; box plots and Sobol' use "
-      "its spawned children)</td></tr>")
-    w(f"<tr><td>life samples per query</td><td class='l'>{num('/samples', ',.0f')} Monte Carlo; "
-      f"surrogate interval: {num('/settings/interval_samples', ',.0f')} per ensemble member</td></tr>")
-    w(f"<tr><td>traffic</td><td class='l'>{_e(r['settings']['traffic'])} (vehicles per day; a vehicle's "
-      "own section assumes only its own traffic)</td></tr>")
-    w(f"<tr><td>solver settings</td><td class='l'>{_e(r['settings']['solver_settings'])}</td></tr>")
-    for v, d in r["vehicles"].items():
-        m = d["model"]
-        w(f"<tr><td>{_e(v)} surrogate</td><td class='l'><code>{_e(m['path'])}</code>, created "
-          f"{_e(m.get('created_utc'))}, {num(_ptr('vehicles', v, 'model', 'members'), 'd')} members, "
-          f"network {_e(m.get('network'))}; weights SHA-256 <code>{_e(m.get('weights_sha256'))}</code></td></tr>")
-        for split, ds in (m.get("datasets") or {}).items():
-            w(f"<tr><td>{_e(v)} {_e(split)} data</td><td class='l'><code>{_e(ds.get('path'))}</code>, "
-              f"{_e(ds.get('n_cases'))} cases, SHA-256 <code>{_e(ds.get('sha256'))}</code></td></tr>")
-        w(f"<tr><td>{_e(v)} nominal passage</td><td class='l'>{_e(d['passage']['source'])}; settings "
-          f"{_e(d['passage']['settings'])}</td></tr>")
-    w(f"<tr><td>report run time</td><td class='l'>{num('/wall_s', '.1f')} s</td></tr>")
-    w("</table>")
-    w("<p class='sub'>Every number on this page is in <code>report.json</code> (its JSON pointer is "
-      "the <code>data-key</code> of the number); the figures are in <code>figures/</code>.</p>")
-    w("</main></body></html>\n")
-    return pg.html()
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.ChainableUndefined,
+                             keep_trailing_newline=True)
+    template = env.from_string(resources.files("reliability").joinpath(TEMPLATE).read_text("utf-8"))
+    levels = list(next(iter(report["vehicles"].values()))["life"].keys())
+    return template.render(
+        r=report, levels=levels, inputs=INPUT_NAMES, css=Markup(_CSS), num=pg.num, fig=pg.fig,
+        p=_pointer, text=str, is_number=_is_number,
+        is_number_list=lambda v: isinstance(v, list) and all(isinstance(x, (int, float)) for x in v),
+        wbr=lambda n: Markup(html.escape(n).replace("_", "_<wbr>")),
+        pf_names={"mc": "Monte Carlo", "is": "importance sampling", "subset": "subset simulation"})

@@ -69,6 +69,11 @@ def test_wheel_carries_the_shipped_models(installed):
         for f in ("model.json", "weights.safetensors"):
             assert f"surrogate/models/{v}/{f}" in names
     assert "highfidelity/data/point_rail.toml" in names
+    # every subpackage of the layout and the report's template (issue 13)
+    for sub in ("cli", "geometry", "track", "vehicle", "contact", "solver", "runs"):
+        assert f"highfidelity/{sub}/__init__.py" in names, sub
+    assert "reliability/cli/__init__.py" in names
+    assert "reliability/templates/report.html.j2" in names
     assert not any(n.startswith(("datasets/", "tests/")) for n in names)
 
 
@@ -97,3 +102,12 @@ def test_frog_life_json_runs_from_another_directory(installed):
              env=installed["os_env"])
     assert json.loads(r.stdout)["format"] == "frog-fatigue/predict/1"
     assert list(installed["cwd"].iterdir()) == []  # nothing written where it ran
+
+
+def test_frog_track_finds_the_package_data(installed):
+    """The geometry layer reads its data files (point-rail geometry, CHN60 outline) through
+    importlib.resources from the installed subpackages."""
+    frog = installed["env"] / "bin" / "frog"
+    r = _run([str(frog), "track", "--json"], cwd=installed["cwd"], env=installed["os_env"])
+    out = json.loads(r.stdout)
+    assert out["format"] == "frog-fatigue/track/1" and out["dofs"] == 4265

@@ -31,7 +31,7 @@ SETTINGS = dict(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 
 def _warm(vehicle: str, turnout_json: str, settings_json: str) -> float:
     """Runs on a worker: build its cached solver and run the nominal case once."""
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.runs.generate import _worker_solver
 
     t0 = time.perf_counter()

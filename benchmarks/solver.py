@@ -18,7 +18,7 @@ import time
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from highfidelity.case import Case
+from highfidelity.vehicle.case import Case
 from highfidelity.solver.runner import Solver
 veh = sys.argv[1]
 solver = Solver(veh)
@@ -40,7 +40,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.solver.runner import Solver
 
     result = {"benchmark": "solver", "cpu_count": os.cpu_count(), "vehicles": {}}

@@ -31,7 +31,7 @@ if str(ROOT) not in sys.path:
 
 def _analytic_dataset(n: int = 512, n_sections: int = 41, seed: int = 0):
     """An in-memory Dataset of the real shape (timing only)."""
-    from highfidelity.case import nominal_moments
+    from highfidelity.vehicle.case import nominal_moments
     from highfidelity.inputs import INPUT_NAMES
     from highfidelity.runs.dataset import Dataset
 

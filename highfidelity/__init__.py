@@ -10,9 +10,9 @@ Pipeline, one subpackage per layer, each importing only those below it
                fastsim (the laws); frog_geometry (the contact geometry without dynamics)
     track/     beam → assembly (build_track) → model (TrackModel, static solve) → stress
                recovery, static, rainflow
-    vehicle/   model (CRH2 / C70, the 42-DOF multibody vehicle)
+    vehicle/   model (CRH2 / C70, the 42-DOF multibody vehicle), case (a vehicle + the 7 inputs)
     geometry/  sections, point_rail, profiles, turnout
-    core       params, inputs, case, checksums, digest, tables, plots, api (this package's
+    core       params, inputs, seeds, checksums, digest, tables, plots, api (this package's
                top-level modules)
 
 Importing the package does no work.
@@ -27,12 +27,12 @@ __version__ = "0.2.0"
 #: (:func:`solver_source_digest`) is recorded in every dataset, run and model, and data
 #: made by another solver is refused where it would be mixed with this one's.
 SOLVER_SOURCES = (
-    "case.py", "inputs.py",
+    "inputs.py",
     "geometry/point_rail.py", "geometry/profiles.py", "geometry/sections.py",
     "geometry/turnout.py",
     "track/assembly.py", "track/beam.py", "track/model.py", "track/rainflow.py",
     "track/stress.py",
-    "vehicle/model.py",
+    "vehicle/case.py", "vehicle/model.py",
     "contact/arrays.py", "contact/cone.py", "contact/fastsim.py", "contact/hertz.py",
     "contact/kalker.py", "contact/tables.py",
     "solver/integrator.py", "solver/passage.py", "solver/runner.py",

@@ -81,9 +81,9 @@ def simulate_passage(vehicle: str = "passenger", *, turnout=None, settings=None,
     highfidelity.solver.runner.SimulationError
         The run became unstable or a wheel left every rail too long (never data).
     """
-    from .case import Case
     from .geometry.turnout import load_turnout
     from .solver.runner import simulate
+    from .vehicle.case import Case
 
     case = Case.nominal(vehicle, **inputs)  # validates names and ranges first
     if turnout is None or isinstance(turnout, str) or hasattr(turnout, "__fspath__"):

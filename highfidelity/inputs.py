@@ -1,7 +1,7 @@
 """The seven random inputs (DESIGN §4): the one source of truth for their names, units,
 coefficients of variation, the vehicle parameter each one sets, and their bounds.
 
-These names are the contract used everywhere: :class:`highfidelity.case.Case` fields,
+These names are the contract used everywhere: :class:`highfidelity.vehicle.case.Case` fields,
 ``--set NAME=VALUE`` on the command line, dataset columns and surrogate inputs.
 
 Distribution (DESIGN §4): every input is normal with its mean at the vehicle's nominal

@@ -159,7 +159,7 @@ class InputDistribution:
     def for_vehicle(cls, name: str, covs: Mapping[str, float] | None = None,
                     **kwargs) -> "InputDistribution":
         """Means at the nominal values of vehicle ``name`` (``"passenger"``, ``"freight"``)."""
-        from highfidelity.case import nominal_inputs  # lazy: keeps import light
+        from highfidelity.vehicle.case import nominal_inputs  # lazy: keeps import light
 
         return cls(nominal_inputs(name), covs, **kwargs)
 

@@ -87,7 +87,7 @@ VEHICLE_TITLES = {"passenger": "passenger car (CRH2 motor car)", "freight": "fre
 def _nominal_passage(vehicle: str, simulate_root: Path | None, out: Path, solver_settings=None):
     """(Passage, source): ``simulate_root/simulate-<vehicle>/passage.npz`` when it holds the
     nominal case, else a new solver run at the nominal inputs (saved in ``out``)."""
-    from highfidelity.case import nominal_inputs
+    from highfidelity.vehicle.case import nominal_inputs
     from highfidelity.solver.passage import Passage
 
     nominal = nominal_inputs(vehicle)
@@ -105,7 +105,7 @@ def _nominal_passage(vehicle: str, simulate_root: Path | None, out: Path, solver
                 if same and solver_settings is None:
                     return p, str(path)
                 log.info("%s is not the nominal %s case; running the solver", path, vehicle)
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.solver.runner import Solver
 
     log.info("running the solver: %s at its nominal inputs", vehicle)
@@ -220,7 +220,7 @@ def _fig_stress_time(passage, path: Path, title: str) -> str:
 
 
 def _fig_peak_along_rail(passage, model, path: Path, title: str) -> str:
-    from highfidelity.case import nominal_inputs
+    from highfidelity.vehicle.case import nominal_inputs
 
     plt = _plt()
     pm = passage.rail_mask("point")
@@ -583,7 +583,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
 
     from .tables import life_table
 
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from surrogate.prediction import predict_summary, stress_table
 
     table = pd.concat([life_table(r, vehicle=k, members=r.meta.get("member_results", ()))

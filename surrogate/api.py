@@ -40,7 +40,7 @@ def _model(vehicle: str, model_dir):
 def _cases(vehicle: str, inputs: dict) -> np.ndarray:
     """The (n, 7) input matrix: unset inputs nominal, the given ones broadcast together;
     names and ranges checked as ``--set`` checks them."""
-    from highfidelity.case import nominal_inputs
+    from highfidelity.vehicle.case import nominal_inputs
     from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
     from highfidelity.params import ParameterError, check_number
 

@@ -204,7 +204,7 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_predict(args) -> int:
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.cli import parse_sets
 
     from .model_io import load_model

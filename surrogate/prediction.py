@@ -39,7 +39,7 @@ def stress_table(summary: dict):
 
 
 def predict_summary(model, case) -> dict:
-    """The answer of ``frog predict`` for one :class:`highfidelity.case.Case`.
+    """The answer of ``frog predict`` for one :class:`highfidelity.vehicle.case.Case`.
 
     ``*_low_mpa`` / ``*_high_mpa`` are the calibrated predictive interval at
     ``interval_level`` (split-conformal, :mod:`surrogate.conformal`; None for a model

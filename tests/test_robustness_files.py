@@ -65,7 +65,7 @@ def tiny_model(vehicle: str = "freight", *, sections=SECTIONS, lo=None, hi=None,
     from surrogate.scaling import Scaling
     from surrogate.targets import TargetSettings
 
-    from highfidelity.case import nominal_inputs
+    from highfidelity.vehicle.case import nominal_inputs
     from highfidelity.inputs import RANDOM_INPUTS
 
     mean = np.array([nominal_inputs(vehicle)[n] for n in INPUT_NAMES])
@@ -86,7 +86,7 @@ def tiny_model(vehicle: str = "freight", *, sections=SECTIONS, lo=None, hi=None,
 
 def _rows(n: int, offset: float):
     v = vehicle_by_name("freight")
-    from highfidelity.case import nominal_inputs
+    from highfidelity.vehicle.case import nominal_inputs
 
     nom = nominal_inputs(v.name)
     return [{"case_id": i, **nom, "peak_stress_mpa": [offset + i + s for s in SECTIONS],

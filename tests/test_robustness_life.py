@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from highfidelity.case import nominal_inputs
+from highfidelity.vehicle.case import nominal_inputs
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
 from reliability.cli import main
 from reliability.distributions import InputDistribution

@@ -28,7 +28,7 @@ import json
 import numpy as np
 import pytest
 
-from highfidelity.case import Case, nominal_inputs
+from highfidelity.vehicle.case import Case, nominal_inputs
 from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import save_design
 from highfidelity.runs.generate import run_case, run_design

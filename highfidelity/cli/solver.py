@@ -101,8 +101,8 @@ def _cmd_static(args) -> int:
 def _cmd_simulate(args) -> int:
     import time
 
-    from ..case import Case
     from ..solver.runner import SimulationError, SolverSettings, simulate
+    from ..vehicle.case import Case
 
     sets = parse_sets(args.set)
     if args.speed_kmh is not None:

@@ -47,10 +47,10 @@ from typing import Any
 
 import numpy as np
 
-from ..case import nominal_moments
 from ..inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
 from ..params import ParameterError, atomic_open, check_number, did_you_mean
 from ..seeds import as_generator
+from ..vehicle.case import nominal_moments
 
 log = logging.getLogger(__name__)
 

@@ -107,8 +107,8 @@ def run_case(case: dict[str, Any], vehicle: str, turnout_json: str, settings_jso
     equivalent: with a Basquin slope m ≥ 3 a 0.5 MPa cycle does < 1e-6 of the damage of a
     50 MPa one); 0 keeps every cycle.
     """
-    from ..case import Case
     from ..solver.runner import SimulationError
+    from ..vehicle.case import Case
 
     t0 = time.perf_counter()
     solver, build_s = _worker_solver(vehicle, turnout_json, settings_json)

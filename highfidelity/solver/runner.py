@@ -19,7 +19,6 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .. import __version__
-from ..case import Case
 from ..contact.cone import build_cone_contact_geometry
 from ..contact.tables import CONTACT_RAILS, build_contact_geometry
 from ..geometry.point_rail import PointRailGeometry
@@ -30,6 +29,7 @@ from ..track.beam import hermite_shape
 from ..track.model import TrackModel
 from ..track.rainflow import rainflow_sections
 from ..track.stress import build_point_rail_sections, build_stress_recovery
+from ..vehicle.case import Case
 from ..vehicle.model import VehicleModel, build_vehicle_model, vehicle_by_name
 from .integrator import (
     STATUS_NONFINITE, STATUS_OK, STATUS_TEXT, Outputs, SimSettings, StressArrays, TrackArrays,

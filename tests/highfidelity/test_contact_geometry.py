@@ -42,7 +42,7 @@ def test_rigid_transfer_lies_in_the_published_range(geometries):
 def test_profile_passage_runs_and_reports_its_diagnostics():
     """A full nominal passage in the profile model: the static start carries the weight
     (8 wheel loads sum to M g) and the diagnostics are there."""
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.solver.runner import SolverSettings, simulate
     from highfidelity.vehicle.model import vehicle_by_name
 
@@ -65,7 +65,7 @@ def test_dip_gives_jenkins_p2_force():
     (Measured: passenger 2α = 5 mrad at 200 km/h, 128.9 kN against 138.7 kN.)"""
     import math
 
-    from highfidelity.case import Case
+    from highfidelity.vehicle.case import Case
     from highfidelity.solver.runner import Solver
     from highfidelity.track.model import static_solve
 

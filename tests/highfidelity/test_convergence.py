@@ -19,7 +19,7 @@ coarse mesh's (freight: 81.9 MPa at 0.375 m).  Outputs are defined at the 0.15 m
 import numpy as np
 import pytest
 
-from highfidelity.case import Case
+from highfidelity.vehicle.case import Case
 from highfidelity.solver.runner import Solver, SolverSettings
 from highfidelity.geometry.turnout import Turnout
 

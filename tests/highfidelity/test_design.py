@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 from scipy import stats
 
-from highfidelity.case import nominal_inputs
+from highfidelity.vehicle.case import nominal_inputs
 from highfidelity.runs.design import (
     design_bounds, design_coverage, load_design, make_design, save_design,
 )

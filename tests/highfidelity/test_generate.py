@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from highfidelity.case import Case
+from highfidelity.vehicle.case import Case
 from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import make_design, save_design
 from highfidelity.runs.generate import PARTS_DIR, load_settings, run_design

@@ -13,7 +13,7 @@ from summation order, FMA), exact section and ±1 recording step on times and po
 """
 import pytest
 
-from highfidelity.case import Case
+from highfidelity.vehicle.case import Case
 from highfidelity.solver.runner import simulate
 
 PINS = {

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from highfidelity.case import Case
+from highfidelity.vehicle.case import Case
 from highfidelity.params import ParameterError
 from highfidelity.solver.passage import Passage
 from highfidelity.solver.runner import SimulationError, Solver, SolverSettings

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from highfidelity.case import Case, nominal_inputs
+from highfidelity.vehicle.case import Case, nominal_inputs
 from highfidelity.params import ParameterError
 from highfidelity.vehicle.model import N_DOF, Vehicle, build_vehicle_model, vehicle_by_name
 

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from highfidelity.case import nominal_inputs
+from highfidelity.vehicle.case import nominal_inputs
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA
 from highfidelity.params import ParameterError
 from reliability.distributions import InputDistribution

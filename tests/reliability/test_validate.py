@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from highfidelity.case import nominal_inputs
+from highfidelity.vehicle.case import nominal_inputs
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 from highfidelity.params import ParameterError
 from reliability.life import default_model_dir

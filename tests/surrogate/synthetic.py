@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from highfidelity.case import nominal_inputs
+from highfidelity.vehicle.case import nominal_inputs
 from highfidelity.runs.dataset import write_dataset
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS
 

@@ -12,9 +12,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
-from .params import ParameterError, check_number
-from .vehicle.model import VEHICLE_NAMES, Vehicle, vehicle_by_name
+from ..inputs import INPUT_NAMES, RANDOM_INPUTS, input_by_name
+from ..params import ParameterError, check_number
+from .model import VEHICLE_NAMES, Vehicle, vehicle_by_name
 
 __all__ = ["Case", "nominal_inputs", "nominal_moments"]
 

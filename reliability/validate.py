@@ -57,7 +57,6 @@ import dataclasses
 import hashlib
 import json
 import logging
-import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone

@@ -17,7 +17,7 @@ __all__ = ["register"]
 
 
 def _cmd_generate(args) -> int:
-    quiet_dask()
+    quiet_dask(import_first=False)  # distributed is imported later, by run_design
     settings = load_settings(args.settings)
     turnout = load_turnout(args.turnout)
     progress = show_progress(args) and not args.no_progress

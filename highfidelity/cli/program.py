@@ -74,13 +74,15 @@ def quiet_libraries(verbose: bool) -> None:
         sys.modules["optuna"].logging.set_verbosity(level)
 
 
-def quiet_dask() -> None:
+def quiet_dask(*, import_first: bool = True) -> None:
     """Dask's INFO lines (cluster start/stop, clients) would drown a command's own progress,
     also under ``-v``: importing distributed configures its loggers, so import it first,
-    then raise them to WARNING (``frog generate``, ``frog validate``)."""
+    then raise them to WARNING (``frog validate``).  ``import_first=False`` raises only the
+    loggers that exist now (``frog generate``, whose cheap checks come before the import)."""
     import logging
 
-    import distributed  # noqa: F401
+    if import_first:
+        import distributed  # noqa: F401
 
     for name in ["distributed", *logging.root.manager.loggerDict]:
         if name == "distributed" or name.startswith("distributed."):

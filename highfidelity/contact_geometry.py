@@ -30,7 +30,8 @@ Modelling assumptions (stated here, where they are made):
   the wing rail's gauge face against the point rail's planed field side, i.e. outward of
   the gauge line by the point rail's top width w(x) — and ahead of the actual tip along
   the same line continued back (w extrapolated with its slope at the tip) to the
-  theoretical point.
+  theoretical point; the wing's running top a CHN60 top moved toward the point rail by
+  the turnout's ``wing_top_inset_m`` (drawing 07(009): 7.05 mm, :func:`wing_top_offset_m`).
 * One contact point per wheel and rail: the global minimum of the gap.  Two-point
   contact of one wheel on one rail (tread and flange root at once) is not resolved; on
   the straight through route the wheelset stays within the flange clearance (≈ 9 mm),
@@ -57,7 +58,8 @@ from .track import TrackModel
 from .vehicle import Vehicle
 
 __all__ = ["ContactGeometry", "build_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
-           "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail"]
+           "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail",
+           "wing_offset_m", "wing_top_offset_m"]
 
 #: Rails a wheel can touch, in contact-rail index order.
 CONTACT_RAILS = ("plain", "wing", "point")
@@ -145,6 +147,35 @@ def wing_offset_m(x, geom: PointRailGeometry) -> np.ndarray:
     return np.where(x < 0.0, ahead, behind)
 
 
+#: Half width (in gauge-face offset) of the C¹ blend where the wing rail's running top
+#: leaves the gauge line (:func:`wing_top_offset_m`).
+WING_TOP_BLEND_M = 0.001
+
+
+def wing_top_offset_m(x, geom: PointRailGeometry) -> np.ndarray:
+    """Outward offset of the wing rail's running top, in the frame of a CHN60 top whose
+    gauge face lay at that offset from the gauge line.
+
+    ``wing_offset_m(x) − geom.wing_top_inset_m``, never inside the gauge line (a C¹
+    quadratic blend over ±:data:`WING_TOP_BLEND_M` where it reaches 0).  With the inset of
+    drawing 07(009) (7.05 mm: the wing rail's gauge face 1.05 mm inside the point rail's
+    top-width line, and its running top 6.0 mm fuller toward the point than a CHN60 top;
+    see data/point_rail.toml) the wheel keeps the wing rail's top under its tread longer
+    as the point rail widens.  Ahead of the tip, where the offset is smaller than the
+    inset, the wing's top stays on the running line like the plain rail's *(assumption:
+    the drawing's upstream wing sections are 1:40-canted CHN60 on the gauge line; the
+    cant is not modelled, as for every rail here)*.  Inset 0 returns
+    :func:`wing_offset_m` unchanged.
+    """
+    o = wing_offset_m(x, geom)
+    inset = float(geom.wing_top_inset_m) if geom is not None else 0.0
+    if inset <= 0.0:
+        return o
+    u = o - inset
+    b = WING_TOP_BLEND_M
+    return np.where(u >= b, u, np.where(u <= -b, 0.0, (u + b) ** 2 / (4.0 * b)))
+
+
 def rail_heads_at(rail: str, x_m: float, geom: PointRailGeometry | None) -> tuple[RailHead, float]:
     """The head of ``rail`` at x and the track-frame y of its gauge face's head centre
     line (rail-local y_l = 0), with y_l pointing to the field side."""
@@ -152,7 +183,7 @@ def rail_heads_at(rail: str, x_m: float, geom: PointRailGeometry | None) -> tupl
     if rail == "plain":
         return RailHead(), -(half + HEAD_HALF_WIDTH_M)
     if rail == "wing":
-        return RailHead(), half + HEAD_HALF_WIDTH_M + float(wing_offset_m(x_m, geom))
+        return RailHead(), half + HEAD_HALF_WIDTH_M + float(wing_top_offset_m(x_m, geom))
     if rail == "point":
         w = float(geom.top_width_at(max(x_m, 0.0)))
         low = float(geom.top_lowering_at(max(x_m, 0.0)))

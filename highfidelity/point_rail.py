@@ -66,6 +66,11 @@ TABLE_FIELDS: tuple[str, ...] = (
     "foot_width_m",
 )
 _SCALAR_FIELDS: tuple[str, ...] = ("crossing_number", "tip_offset_m", "head_planing_bottom_z_m")
+#: Optional scalars (key: default).  ``wing_top_inset_m``: how far the wing rail's running
+#: top lies toward the point rail compared with a CHN60 top whose gauge face lay on the
+#: point rail's top-width line (see :func:`highfidelity.contact_geometry.wing_top_offset_m`);
+#: 0 = a plain CHN60 head against the point rail (the estimating rules).
+_OPTIONAL_SCALARS: dict[str, float] = {"wing_top_inset_m": 0.0}
 #: How tables are interpolated between stations: "pchip" (shape-preserving C¹ cubic, the
 #: default for drawing data) or "linear" (the estimating rules, which are linear).
 INTERPOLATIONS = ("pchip", "linear")
@@ -102,6 +107,10 @@ class PointRailGeometry:
     tip_offset_m : distance from the theoretical point back to the actual tip
     head_planing_bottom_z_m : height above the rail bottom where the head planing stops
     base_outline_m : the unplaned outline (default CHN60, :func:`chn60_outline`)
+    interpolation : "pchip" or "linear" (:data:`INTERPOLATIONS`)
+    wing_top_inset_m : how far the wing rail's running top lies toward the point rail,
+        compared with a CHN60 top whose gauge face lay on the point rail's top-width line
+        (0: a plain CHN60 wing head; used by the contact tables only)
     """
 
     x_m: np.ndarray
@@ -116,6 +125,7 @@ class PointRailGeometry:
     head_planing_bottom_z_m: float = 0.1275
     base_outline_m: np.ndarray | None = None
     interpolation: str = "pchip"
+    wing_top_inset_m: float = 0.0
 
     # ---------------------------------------------------------------- validation
     def __post_init__(self) -> None:
@@ -152,6 +162,8 @@ class PointRailGeometry:
                            check_number("point_rail.crossing_number", self.crossing_number, 1.0, None, lo_open=True))
         object.__setattr__(self, "tip_offset_m",
                            check_number("point_rail.tip_offset_m", self.tip_offset_m, 0.0, None))
+        object.__setattr__(self, "wing_top_inset_m",
+                           check_number("point_rail.wing_top_inset_m", self.wing_top_inset_m, 0.0, 0.03))
         base = chn60_outline() if self.base_outline_m is None else _as_outline(self.base_outline_m, "point_rail.base_outline_m")
         base.setflags(write=False)
         object.__setattr__(self, "_base", base)
@@ -294,7 +306,7 @@ class PointRailGeometry:
         if "point_rail" not in data:
             raise ParameterError("missing table [point_rail]")
         pr = data["point_rail"]
-        allowed = set(_SCALAR_FIELDS) | {"stations", "base_outline", "interpolation"}
+        allowed = set(_SCALAR_FIELDS) | set(_OPTIONAL_SCALARS) | {"stations", "base_outline", "interpolation"}
         for key in pr:
             if key not in allowed:
                 raise ParameterError(f"point_rail: unknown key {key!r}{did_you_mean(key, sorted(allowed))}")
@@ -324,10 +336,11 @@ class PointRailGeometry:
             **{k: pr[k] for k in _SCALAR_FIELDS},
             base_outline_m=base,
             interpolation=pr.get("interpolation", "pchip"),
+            **{k: pr.get(k, default) for k, default in _OPTIONAL_SCALARS.items()},
         )
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {k: float(getattr(self, k)) for k in _SCALAR_FIELDS}
+        out: dict[str, Any] = {k: float(getattr(self, k)) for k in _SCALAR_FIELDS + tuple(_OPTIONAL_SCALARS)}
         out["interpolation"] = self.interpolation
         out["stations"] = {k: [float(v) for v in getattr(self, k)] for k in TABLE_FIELDS}
         if self.base_outline_m is not None:

@@ -38,6 +38,11 @@ Modelling assumptions (stated here, where they are made):
   where only the tread and the root's edge can touch.  Multi-point contact across rails
   (wing + point) is resolved: each rail is its own candidate.
 * Penetration is measured vertically (δ_z); the normal approach is δ_z·cos γ.
+* Transverse curvatures of wheel and rail are their means over ±5 mm around the contact
+  point, weighted with Hertz's lateral pressure shape (:data:`CURVATURE_WINDOW_HALF_M`,
+  ≈ the contact's lateral semi-axis): the patch spans the tangent points of the
+  profiles' arcs and lines, so the Hertz constant does not jump there *(approximation;
+  the non-elliptic patch is not resolved)*.
 * Relative transverse curvature clamped at ≥ :data:`MIN_LATERAL_CURVATURE_PER_M` where
   the profiles conform (wheel root against a rail corner of almost the same radius), so
   Hertz stays defined; the ellipse is then long and thin (a stated approximation).
@@ -70,6 +75,18 @@ GAUGE_M = 1.435
 #: Lateral sampling of the rail top in the minimum-gap search (refined by a parabola).
 SEARCH_DY_M = 0.1e-3
 MIN_LATERAL_CURVATURE_PER_M = 0.5
+#: Half width of the lateral window over which the transverse curvatures of wheel and rail
+#: are averaged for Hertz: ≈ the lateral semi-axis of the static contact ellipse on plain
+#: track (Hertz, :func:`highfidelity.contact.hertz_constants`: 4.8 mm for the CRH2's
+#: 67.4 kN, 5.7 mm for the C70's 115 kN).  A point value would make the Hertz constant
+#: jump where a profile changes from a line to an arc (the LMA's tread to its roll-off
+#: arc, a planed edge), and the normal force with it, although the contact patch spans
+#: the junction.
+CURVATURE_WINDOW_HALF_M = 0.005
+_CURVATURE_WINDOW_U = np.linspace(-1.0, 1.0, 161)
+_CURVATURE_WINDOW_M = _CURVATURE_WINDOW_U * CURVATURE_WINDOW_HALF_M
+#: weights of the mean: the Hertz pressure's lateral shape √(1 − (u/b)²)
+_CURVATURE_WEIGHTS = np.sqrt(np.maximum(0.0, 1.0 - _CURVATURE_WINDOW_U ** 2))
 #: The wing rail's table starts this far ahead of the theoretical point (where its
 #: geometry starts to vary); both frog-side tables end 0.1 m past the full top width.
 WING_TABLE_MARGIN_M = 0.3
@@ -233,9 +250,21 @@ def tabulate_rail(head: RailHead, centre_y_m: float, side: float, wheel: WheelPr
     yc = centre_y_m + side * ylc - GRID_Y_M  # relative to the wheelset centre
     tan_gamma = side * head.z(ylc, 1)  # track-frame slope
     radius = wheel_radius_m - wheel.height_m(sc)
-    kw = wheel.curvature_per_m(sc)
-    kr = head.curvature_per_m(ylc)
+    kw = _window_mean(wheel.curvature_per_m, sc, float(wheel.s_m[0]), float(wheel.s_m[-1]))
+    kr = _window_mean(head.curvature_per_m, ylc, head.y_min_m, head.y_max_m)
     return gap, yc, tan_gamma, radius, kw, kr
+
+
+def _window_mean(curvature, centre_m, lo_m, hi_m):
+    """Pressure-weighted mean of ``curvature`` over ±:data:`CURVATURE_WINDOW_HALF_M`
+    around each contact point (weights √(1 − (u/b)²), Hertz's lateral pressure shape),
+    over the part of the window that lies on the profile ([lo, hi])."""
+    u = np.asarray(centre_m, dtype=float)[:, None] + _CURVATURE_WINDOW_M[None, :]
+    w = np.where((u >= lo_m) & (u <= hi_m), _CURVATURE_WEIGHTS[None, :], 0.0)
+    vals = curvature(np.clip(u, lo_m, hi_m))
+    total = w.sum(axis=1)
+    point = curvature(np.clip(np.asarray(centre_m, dtype=float), lo_m, hi_m))
+    return np.where(total > 0, (vals * w).sum(axis=1) / np.where(total > 0, total, 1.0), point)
 
 
 def _rail_x_grid(name: str, track: TrackModel, geom: PointRailGeometry, dip=None) -> np.ndarray:

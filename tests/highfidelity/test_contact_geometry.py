@@ -89,10 +89,18 @@ def test_dip_gives_jenkins_p2_force():
 
 
 def test_static_wheel_on_plain_track_has_hertz_approach():
-    """A wheel pressed on the rail: the table's Hertz constant equals the closed form for
-    the wheel's rolling radius and the rail's R300 crown (Johnson 1985, eq. 4.39) at the
-    centred contact, and the static equilibrium's approach is (P/c)^(2/3)."""
+    """A wheel pressed on the rail: the table's Hertz constant equals the closed form
+    (Johnson 1985, eq. 4.39) for the wheel's rolling radius, its straight 1:40 tread
+    (no transverse curvature) and the rail's transverse curvature averaged over the
+    contact's ±5 mm with Hertz's pressure shape √(1 − u²) — computed here analytically
+    from the CHN60 drawing arcs (crown R300 out to 10.228 mm from the centre, shoulder R80
+    beyond): the centred contact lies 7.5 mm off the crown's centre, so the window's
+    outer 2.27 mm lie on the R80.  The static equilibrium's gap is 0."""
+    import math
+
     from highfidelity.contact import hertz_constants
+    from highfidelity.contact_geometry import CURVATURE_WINDOW_HALF_M
+    from highfidelity.sections import chn60_head_arcs
     from highfidelity.simulate import Solver
     from highfidelity.vehicle import vehicle_by_name
 
@@ -102,6 +110,20 @@ def test_static_wheel_on_plain_track_has_hertz_approach():
     yc, gap, ch = c.static_terms(0, -10.0)  # axle 1, left wheel, plain rail
     e = 2.0 / (1.0 / v.wheel_young_modulus_pa + 1.0 / s.turnout.youngs_modulus_pa)
     radius = float(c.table_value("plain", "radius_m", -10.0))
-    ref = hertz_constants(radius, np.inf, 0.300, young_modulus_pa=e, poisson=v.wheel_poisson)
+    arcs = chn60_head_arcs()
+    y12 = (arcs["c1"][0] + arcs["r1"] * math.cos(arcs["a12"])) * 1e-3  # R300 -> R80
+    centre = -(0.7175 + 0.0365)  # the plain rail's head centre, track frame
+    offset = abs(float(c.table_value("plain", "yc_m", -10.0)) - centre)  # from the crown centre
+    b = CURVATURE_WINDOW_HALF_M
+    u12 = (y12 - offset) / b  # window coordinate where the R80 begins (outward)
+
+    def cum(u):  # ∫_{-1}^{u} √(1 − t²) dt
+        u = max(-1.0, min(1.0, u))
+        return 0.5 * (u * math.sqrt(1 - u * u) + math.asin(u)) + math.pi / 4
+
+    share80 = 1.0 - cum(u12) / (math.pi / 2)
+    assert 0.1 < share80 < 0.3  # the window does reach the shoulder
+    k = (1 - share80) / arcs["r1"] * 1e3 + share80 / arcs["r2"] * 1e3
+    ref = hertz_constants(radius, np.inf, 1.0 / k, young_modulus_pa=e, poisson=v.wheel_poisson)
     assert gap == pytest.approx(0.0, abs=1e-7)
     assert ch == pytest.approx(ref.c_hertz, rel=2e-3)

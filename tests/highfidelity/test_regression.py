@@ -1,5 +1,5 @@
 """Regression pins of the two nominal passages (solver 0.3.0, profile contact, drawing
-geometry 07(009) with its wing-rail top).  Not a physics reference — the physics is checked elsewhere against
+geometry 07(009) with its wing-rail top, curvatures averaged over the patch).  Not a physics reference — the physics is checked elsewhere against
 independent ones — but a guard that a change meant to be numerically neutral is.
 
 Regenerate the pinned values with::
@@ -17,11 +17,11 @@ from highfidelity.case import Case
 from highfidelity.simulate import simulate
 
 PINS = {
-    "passenger": dict(max_peak_stress_mpa=56.163, critical_section_m=1.15,
-                      peak_wheel_load_factor=2.4514, max_wheel_flight_ms=3.0,
+    "passenger": dict(max_peak_stress_mpa=55.800, critical_section_m=1.15,
+                      peak_wheel_load_factor=2.4357, max_wheel_flight_ms=2.8,
                       transfer_start_x_m=0.9832),
-    "freight": dict(max_peak_stress_mpa=62.801, critical_section_m=1.6,
-                    peak_wheel_load_factor=1.3988, max_wheel_flight_ms=0.0,
+    "freight": dict(max_peak_stress_mpa=62.886, critical_section_m=1.6,
+                    peak_wheel_load_factor=1.4017, max_wheel_flight_ms=0.0,
                     transfer_start_x_m=0.8366),
 }
 

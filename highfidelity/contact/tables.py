@@ -30,13 +30,19 @@ Modelling assumptions (stated here, where they are made):
   the wing rail's gauge face against the point rail's planed field side, i.e. outward of
   the gauge line by the point rail's top width w(x) — and ahead of the actual tip along
   the same line continued back (w extrapolated with its slope at the tip) to the
-  theoretical point.
+  theoretical point; the wing's running top a CHN60 top moved toward the point rail by
+  the turnout's ``wing_top_inset_m`` (drawing 07(009): 7.05 mm, :func:`wing_top_offset_m`).
 * One contact point per wheel and rail: the global minimum of the gap.  Two-point
   contact of one wheel on one rail (tread and flange root at once) is not resolved; on
   the straight through route the wheelset stays within the flange clearance (≈ 9 mm),
   where only the tread and the root's edge can touch.  Multi-point contact across rails
   (wing + point) is resolved: each rail is its own candidate.
 * Penetration is measured vertically (δ_z); the normal approach is δ_z·cos γ.
+* Transverse curvatures of wheel and rail are their means over ±5 mm around the contact
+  point, weighted with Hertz's lateral pressure shape (:data:`CURVATURE_WINDOW_HALF_M`,
+  ≈ the contact's lateral semi-axis): the patch spans the tangent points of the
+  profiles' arcs and lines, so the Hertz constant does not jump there *(approximation;
+  the non-elliptic patch is not resolved)*.
 * Relative transverse curvature clamped at ≥ :data:`MIN_LATERAL_CURVATURE_PER_M` where
   the profiles conform (wheel root against a rail corner of almost the same radius), so
   Hertz stays defined; the ellipse is then long and thin (a stated approximation).
@@ -58,7 +64,8 @@ from .hertz import hertz_constants
 from .kalker import kalker_coefficients
 
 __all__ = ["ContactGeometry", "build_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
-           "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail"]
+           "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail",
+           "wing_offset_m", "wing_top_offset_m"]
 
 #: Rails a wheel can touch, in contact-rail index order.
 CONTACT_RAILS = ("plain", "wing", "point")
@@ -69,6 +76,18 @@ GAUGE_M = 1.435
 #: Lateral sampling of the rail top in the minimum-gap search (refined by a parabola).
 SEARCH_DY_M = 0.1e-3
 MIN_LATERAL_CURVATURE_PER_M = 0.5
+#: Half width of the lateral window over which the transverse curvatures of wheel and rail
+#: are averaged for Hertz: ≈ the lateral semi-axis of the static contact ellipse on plain
+#: track (Hertz, :func:`highfidelity.contact.hertz_constants`: 4.8 mm for the CRH2's
+#: 67.4 kN, 5.7 mm for the C70's 115 kN).  A point value would make the Hertz constant
+#: jump where a profile changes from a line to an arc (the LMA's tread to its roll-off
+#: arc, a planed edge), and the normal force with it, although the contact patch spans
+#: the junction.
+CURVATURE_WINDOW_HALF_M = 0.005
+_CURVATURE_WINDOW_U = np.linspace(-1.0, 1.0, 161)
+_CURVATURE_WINDOW_M = _CURVATURE_WINDOW_U * CURVATURE_WINDOW_HALF_M
+#: weights of the mean: the Hertz pressure's lateral shape √(1 − (u/b)²)
+_CURVATURE_WEIGHTS = np.sqrt(np.maximum(0.0, 1.0 - _CURVATURE_WINDOW_U ** 2))
 #: The wing rail's table starts this far ahead of the theoretical point (where its
 #: geometry starts to vary); both frog-side tables end 0.1 m past the full top width.
 WING_TABLE_MARGIN_M = 0.3
@@ -146,6 +165,35 @@ def wing_offset_m(x, geom: PointRailGeometry) -> np.ndarray:
     return np.where(x < 0.0, ahead, behind)
 
 
+#: Half width (in gauge-face offset) of the C¹ blend where the wing rail's running top
+#: leaves the gauge line (:func:`wing_top_offset_m`).
+WING_TOP_BLEND_M = 0.001
+
+
+def wing_top_offset_m(x, geom: PointRailGeometry) -> np.ndarray:
+    """Outward offset of the wing rail's running top, in the frame of a CHN60 top whose
+    gauge face lay at that offset from the gauge line.
+
+    ``wing_offset_m(x) − geom.wing_top_inset_m``, never inside the gauge line (a C¹
+    quadratic blend over ±:data:`WING_TOP_BLEND_M` where it reaches 0).  With the inset of
+    drawing 07(009) (7.05 mm: the wing rail's gauge face 1.05 mm inside the point rail's
+    top-width line, and its running top 6.0 mm fuller toward the point than a CHN60 top;
+    see data/point_rail.toml) the wheel keeps the wing rail's top under its tread longer
+    as the point rail widens.  Ahead of the tip, where the offset is smaller than the
+    inset, the wing's top stays on the running line like the plain rail's *(assumption:
+    the drawing's upstream wing sections are 1:40-canted CHN60 on the gauge line; the
+    cant is not modelled, as for every rail here)*.  Inset 0 returns
+    :func:`wing_offset_m` unchanged.
+    """
+    o = wing_offset_m(x, geom)
+    inset = float(geom.wing_top_inset_m) if geom is not None else 0.0
+    if inset <= 0.0:
+        return o
+    u = o - inset
+    b = WING_TOP_BLEND_M
+    return np.where(u >= b, u, np.where(u <= -b, 0.0, (u + b) ** 2 / (4.0 * b)))
+
+
 def rail_heads_at(rail: str, x_m: float, geom: PointRailGeometry | None) -> tuple[RailHead, float]:
     """The head of ``rail`` at x and the track-frame y of its gauge face's head centre
     line (rail-local y_l = 0), with y_l pointing to the field side."""
@@ -153,7 +201,7 @@ def rail_heads_at(rail: str, x_m: float, geom: PointRailGeometry | None) -> tupl
     if rail == "plain":
         return RailHead(), -(half + HEAD_HALF_WIDTH_M)
     if rail == "wing":
-        return RailHead(), half + HEAD_HALF_WIDTH_M + float(wing_offset_m(x_m, geom))
+        return RailHead(), half + HEAD_HALF_WIDTH_M + float(wing_top_offset_m(x_m, geom))
     if rail == "point":
         w = float(geom.top_width_at(max(x_m, 0.0)))
         low = float(geom.top_lowering_at(max(x_m, 0.0)))
@@ -203,9 +251,21 @@ def tabulate_rail(head: RailHead, centre_y_m: float, side: float, wheel: WheelPr
     yc = centre_y_m + side * ylc - GRID_Y_M  # relative to the wheelset centre
     tan_gamma = side * head.z(ylc, 1)  # track-frame slope
     radius = wheel_radius_m - wheel.height_m(sc)
-    kw = wheel.curvature_per_m(sc)
-    kr = head.curvature_per_m(ylc)
+    kw = _window_mean(wheel.curvature_per_m, sc, float(wheel.s_m[0]), float(wheel.s_m[-1]))
+    kr = _window_mean(head.curvature_per_m, ylc, head.y_min_m, head.y_max_m)
     return gap, yc, tan_gamma, radius, kw, kr
+
+
+def _window_mean(curvature, centre_m, lo_m, hi_m):
+    """Pressure-weighted mean of ``curvature`` over ±:data:`CURVATURE_WINDOW_HALF_M`
+    around each contact point (weights √(1 − (u/b)²), Hertz's lateral pressure shape),
+    over the part of the window that lies on the profile ([lo, hi])."""
+    u = np.asarray(centre_m, dtype=float)[:, None] + _CURVATURE_WINDOW_M[None, :]
+    w = np.where((u >= lo_m) & (u <= hi_m), _CURVATURE_WEIGHTS[None, :], 0.0)
+    vals = curvature(np.clip(u, lo_m, hi_m))
+    total = w.sum(axis=1)
+    point = curvature(np.clip(np.asarray(centre_m, dtype=float), lo_m, hi_m))
+    return np.where(total > 0, (vals * w).sum(axis=1) / np.where(total > 0, total, 1.0), point)
 
 
 def _rail_x_grid(name: str, track: TrackModel, geom: PointRailGeometry, dip=None) -> np.ndarray:

@@ -67,7 +67,7 @@ class SolverSettings:
     duration_s : simulate this long instead (``None``: until the trailing axle reaches
         ``trail_end_m``)
     contact_model : ``"profile"`` (default: the vehicle's real wheel profile on the real
-        rail heads, :mod:`.contact_geometry`) or ``"cone"`` (conical treads on crowned
+        rail heads, :mod:`..contact.tables`) or ``"cone"`` (conical treads on crowned
         tops, :mod:`.contact_cone`: solver 0.1.0's model, kept to compare against)
     """
 

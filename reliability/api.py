@@ -48,7 +48,7 @@ def fatigue_life(vehicle: str = "mix", *, samples: int = 200_000,
 
     summary, result = life_query(vehicle, model_dir=model_dir, samples=samples, levels=survival,
                                  traffic=traffic, target_years=target_years, seed=seed,
-                                 settings=settings, method=method)
+                                 settings=settings, method=method, interval_sections="all")
     table = life_table(result, vehicle=vehicle, members=result.meta.get("member_results", ()))
     table.attrs["summary"] = summary
     return table

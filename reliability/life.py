@@ -111,6 +111,7 @@ def life_query(
     settings: LifeSettings | None = None,
     method: str = "mc",
     interval_samples: int = INTERVAL_SAMPLES,
+    interval_sections: str = "critical",
     keep_samples: int = 0,
     pf_method: str = "auto",
     pf_samples: int | None = None,
@@ -125,10 +126,13 @@ def life_query(
     ``predictive_interval_life_passages`` / ``_years`` (the calibrated interval of those
     quantiles, None where a model is uncalibrated), ``surrogate_interval_life_*``
     (members' min/max of those quantiles), the samples beyond the surrogate's training
-    range, and what produced the answer (models, settings, seed).  The ensemble members'
-    own results are in ``LifeResult.meta["member_results"]`` (for
-    :func:`reliability.tables.life_table`).  ``progress(n)`` is told the samples of every
-    finished batch of the main run.
+    range, and what produced the answer (models, settings, seed).  The interval runs
+    (``interval_samples`` samples, each member and both ends of the calibrated interval)
+    answer at the main run's critical sections only (``interval_sections="critical"``,
+    the default) or at every section (``"all"``); only then are the ensemble members'
+    own results in ``LifeResult.meta["member_results"]`` (for
+    :func:`reliability.tables.life_table`; an empty list otherwise).  ``progress(n)`` is
+    told the samples of every finished batch of the main run.
 
     With ``target_years``, P(life < target) per level is answered by ``pf_method``
     (:mod:`reliability.failure_probability`: ``auto`` = Monte Carlo switching to subset
@@ -151,6 +155,9 @@ def life_query(
     from .failure_probability import DEFAULT_PF_SAMPLES, check_pf_method
 
     pf_method = check_pf_method(pf_method)
+    if interval_sections not in ("critical", "all"):
+        raise ParameterError(f"interval_sections: {interval_sections!r} is not one of "
+                             "'critical', 'all'")
     pf_samples = int(check_number("--pf-samples", DEFAULT_PF_SAMPLES if pf_samples is None
                                   else pf_samples, 100, 1e8, integer=True))
     if target_years is not None:
@@ -199,7 +206,7 @@ def life_query(
             key = (v, x.shape, hashlib.sha1(np.ascontiguousarray(x).view(np.uint8)).hexdigest())
             iv = interval_cache.get(key)
             if iv is None:
-                iv = model.predict_interval(x, targets=(need,), warn=False)[need]
+                iv = model.predict_interval(x, targets=(need,), sections=only, warn=False)[need]
                 if cache_on:
                     interval_cache[key] = iv
             if isinstance(which, int):
@@ -214,6 +221,13 @@ def life_query(
     result = main.to_dict()
 
     n_iv = min(n, int(interval_samples))
+    # the intervals are answered at the critical sections of the main run only (one to
+    # three of the 75), unless every section's members are wanted (the --csv life table):
+    # each section's life quantiles depend on that section's stresses alone, so they are
+    # the same numbers, for a few per cent of the cost
+    only = None if interval_sections == "all" else sorted({int(c) for c in main.critical_section})
+    pos = (lambda j: j) if only is None else {j: i for i, j in enumerate(only)}.__getitem__
+    kwargs["sections_m"] = sections if only is None else np.asarray(sections)[only]
     k_members = min(m.n_members for m in models.values())
     calibrated = all(m.calibration is not None for m in models.values())
     cal_levels = {m.calibration.level for m in models.values() if m.calibration is not None}
@@ -245,8 +259,8 @@ def life_query(
         names = [f"p{100 * p:g}" for p in main.quantile_probs]
         if bound_q:
             # high stress → short life: the upper stress bound gives the lower life bound
-            lo_q = bound_q["high"].life_quantiles[li, cs]
-            hi_q = bound_q["low"].life_quantiles[li, cs]
+            lo_q = bound_q["high"].life_quantiles[li, pos(cs)]
+            hi_q = bound_q["low"].life_quantiles[li, pos(cs)]
             d["predictive_interval_life_passages"] = {
                 k: [float(a), float(b)] for k, a, b in zip(names, lo_q, hi_q)}
             d["predictive_interval_life_years"] = {
@@ -256,7 +270,7 @@ def life_query(
             d["predictive_interval_life_passages"] = None
             d["predictive_interval_life_years"] = None
         if member_q:
-            q = np.array([r.life_quantiles[li, cs] for r in member_q])
+            q = np.array([r.life_quantiles[li, pos(cs)] for r in member_q])
             d["surrogate_interval_life_passages"] = {
                 k: [float(q[:, j].min()), float(q[:, j].max())] for j, k in enumerate(names)}
             d["surrogate_interval_life_years"] = {
@@ -276,7 +290,8 @@ def life_query(
                if not calibrated else "the models are calibrated at different levels"
                if len(cal_levels) > 1 else "interval_samples = 0")
         piv = {"available": False, "level": None, "note": f"unavailable: {why}"}
-    main.meta["member_results"] = member_q
+    # every section's member answers only where they were computed for every section
+    main.meta["member_results"] = member_q if only is None else []
     result = {"format": LIFE_FORMAT, **result}
     result.update(
         vehicle=vehicle,

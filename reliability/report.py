@@ -414,7 +414,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
         # life (what `frog life --vehicle v` answers)
         say(f"{v}: life query ({samples:,} samples) and sensitivity")
         lj, lres = life_query(v, model_dir=dirs[v], samples=samples, traffic=traffic, seed=seed,
-                              settings=st, interval_samples=isamp)
+                              settings=st, interval_samples=isamp, interval_sections="all")
         life, hist_counts = _life_block(lj, lres)
         life_results[v] = lres
         # sensitivity of lg life at the critical section of the 99 % level
@@ -512,7 +512,7 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir: str | Path | None 
     say("traffic mix: life query")
     mj, mres = life_query("mix", model_dir=model_dir, samples=samples, traffic=traffic, seed=seed,
                           settings=st, interval_samples=isamp, target_years=target_years,
-                          pf_method="mc")
+                          pf_method="mc", interval_sections="all")
     mix_life, mix_counts = _life_block(mj, mres)
     life_results["mix"] = mres
     sec = models[vehicles[0]].sections_m

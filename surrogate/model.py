@@ -178,16 +178,23 @@ class SurrogateModel:
         return {name: np.ascontiguousarray(y[..., i * ns:(i + 1) * ns])
                 for i, name in enumerate(targets)}
 
-    def _columns(self, targets) -> tuple[tuple[str, ...], list[int] | None]:
+    def _columns(self, targets, sections=None) -> tuple[tuple[str, ...], list[int] | None]:
+        """Output columns of ``targets`` (all sections, or the section indices given)."""
         targets = tuple(targets)
         unknown = [t for t in targets if t not in TARGET_NAMES]
         if unknown or not targets:
             raise ParameterError(f"model: unknown target(s) {unknown}; allowed: "
                                  f"{', '.join(TARGET_NAMES)}")
-        if targets == TARGET_NAMES:
-            return targets, None
         ns = self.n_sections
-        cols = [TARGET_NAMES.index(t) * ns + j for t in targets for j in range(ns)]
+        if sections is not None:
+            sections = [int(j) for j in sections]
+            bad = [j for j in sections if not 0 <= j < ns]
+            if bad or not sections:
+                raise ParameterError(f"model: section indices {bad or sections} outside 0..{ns - 1}")
+        elif targets == TARGET_NAMES:
+            return targets, None
+        picked = range(ns) if sections is None else sections
+        cols = [TARGET_NAMES.index(t) * ns + j for t in targets for j in picked]
         return targets, cols
 
     @property
@@ -207,8 +214,10 @@ class SurrogateModel:
         fwd = self._student if self._student is not None else self._forward
         return self._split(fwd.mean(a, outputs=cols), targets)
 
-    def predict_interval(self, x, *, targets=TARGET_NAMES, warn: bool = True) -> dict:
-        """Ensemble mean with both intervals, per target (arrays (n, n_sections), float64).
+    def predict_interval(self, x, *, targets=TARGET_NAMES, sections=None,
+                         warn: bool = True) -> dict:
+        """Ensemble mean with both intervals, per target (arrays (n, n_sections), float64;
+        with ``sections`` — a list of section indices — only those columns, in that order).
 
         Returns
         -------
@@ -221,13 +230,13 @@ class SurrogateModel:
         """
         a = self._inputs(x)
         self._check_range(a, warn)
-        targets, cols = self._columns(targets)
+        targets, cols = self._columns(targets, sections)
         y = self._forward.members(a, outputs=cols).astype(np.float64)  # (K, n, O')
         mean, std = y.mean(axis=0), y.std(axis=0)
         lo_c = hi_c = None
         if self.calibration is not None:
             lo_c, hi_c = self.calibration.interval(mean, std, cols)
-        ns = self.n_sections
+        ns = self.n_sections if sections is None else len(sections)
         out: dict = {"level": None if self.calibration is None else self.calibration.level}
         for i, t in enumerate(targets):
             sl = slice(i * ns, (i + 1) * ns)

@@ -50,6 +50,7 @@ def _cmd_life(args) -> int:
                                   target_years=args.target_years, seed=args.seed,
                                   settings=settings, method=args.method,
                                   pf_method=pf_method, pf_samples=args.pf_samples,
+                                  interval_sections="critical" if table_path is None else "all",
                                   progress=None if bar is None else bar.update)
     finally:
         if bar is not None:

@@ -122,3 +122,30 @@ def test_interval_without_the_member_cache_is_the_same(tmp_path, monkeypatch):
     for lv in a["levels"]:
         for key in ("predictive_interval_life_passages", "surrogate_interval_life_passages"):
             assert a["levels"][lv][key] == b["levels"][lv][key]
+
+
+def test_interval_at_the_critical_sections_equals_the_all_sections_run(tmp_path):
+    """The interval runs answer at the main run's critical sections only by default
+    (issue 12): a section's life quantiles depend on that section's stresses alone, so
+    the intervals must equal those of the runs over every section (the reference: the
+    same runs with ``interval_sections="all"``); the members' per-section results, which
+    the --csv life table needs, come only with "all"."""
+    root = _calibrated(tmp_path)
+    kw = dict(model_dir=root, samples=N, interval_samples=N, traffic="freight=1500", seed=5)
+    crit, crit_res = life_query("freight", **kw)
+    full, full_res = life_query("freight", interval_sections="all", **kw)
+    for lv in full["levels"]:
+        for key in ("predictive_interval_life_passages", "surrogate_interval_life_passages"):
+            a, b = crit["levels"][lv][key], full["levels"][lv][key]
+            for q in b:
+                np.testing.assert_allclose(a[q], b[q], rtol=1e-9)
+    assert crit_res.meta["member_results"] == []
+    assert len(full_res.meta["member_results"]) == 3
+
+
+def test_interval_sections_is_validated(tmp_path):
+    from highfidelity.params import ParameterError
+
+    with pytest.raises(ParameterError, match="interval_sections"):
+        life_query("freight", model_dir=_calibrated(tmp_path), samples=N,
+                   interval_sections="some")

@@ -106,3 +106,23 @@ def test_serving_works_in_a_forked_child():
 
 def _predict_in_child(x):
     return load_model(MODELS / "freight", vehicle="freight").predict(x, warn=False)["peak_stress_mpa"]
+
+
+def test_interval_on_chosen_sections_is_those_columns_of_the_full_interval():
+    """predict_interval(sections=[...]) (what frog life's interval runs use) gives the
+    same members, mean, std and calibrated bounds as the full prediction's columns, to
+    float32 rounding of the last layer (the reference: the full prediction)."""
+    from highfidelity.params import ParameterError
+
+    model = load_model(MODELS / "passenger")
+    x = _box_inputs(model, 300, 3)
+    full = model.predict_interval(x, targets=("peak_stress_mpa",), warn=False)["peak_stress_mpa"]
+    pick = [40, 3, 22]
+    part = model.predict_interval(x, targets=("peak_stress_mpa",), sections=pick,
+                                  warn=False)["peak_stress_mpa"]
+    scale = float(np.abs(full["mean"]).max())
+    for key in ("mean", "std", "low", "high", "members_low", "members_high"):
+        np.testing.assert_allclose(part[key], full[key][:, pick], rtol=0, atol=1e-6 * scale)
+    np.testing.assert_allclose(part["members"], full["members"][:, :, pick], rtol=0, atol=1e-6 * scale)
+    with pytest.raises(ParameterError, match="section indices"):
+        model.predict_interval(x, sections=[model.n_sections])

@@ -226,8 +226,9 @@ def life_query(
     # each section's life quantiles depend on that section's stresses alone, so they are
     # the same numbers, for a few per cent of the cost
     only = None if interval_sections == "all" else sorted({int(c) for c in main.critical_section})
-    pos = (lambda j: j) if only is None else {j: i for i, j in enumerate(only)}.__getitem__
-    kwargs["sections_m"] = sections if only is None else np.asarray(sections)[only]
+    picked = range(len(sections)) if only is None else only
+    pos = {j: i for i, j in enumerate(picked)}  # section index -> column of the interval runs
+    iv_kwargs = {**kwargs, "sections_m": np.asarray(sections)[list(picked)]}
     k_members = min(m.n_members for m in models.values())
     calibrated = all(m.calibration is not None for m in models.values())
     cal_levels = {m.calibration.level for m in models.values() if m.calibration is not None}
@@ -238,13 +239,13 @@ def life_query(
             for k in range(k_members):
                 member_q.append(run_life_analysis(
                     {v: interval_predictor(v, k) for v in vehicles}, dists, st,
-                    samples=n_iv, **kwargs))
+                    samples=n_iv, **iv_kwargs))
         # … and with every sample's stress at either end of the calibrated interval
         if calibrated and len(cal_levels) == 1:
             for which in ("low", "high"):
                 bound_q[which] = run_life_analysis(
                     {v: interval_predictor(v, which) for v in vehicles}, dists, st,
-                    samples=n_iv, **kwargs)
+                    samples=n_iv, **iv_kwargs)
     interval_cache.clear()
     for li, lv in enumerate(main.levels):
         d = result["levels"][f"{lv:g}"]
@@ -259,8 +260,8 @@ def life_query(
         names = [f"p{100 * p:g}" for p in main.quantile_probs]
         if bound_q:
             # high stress → short life: the upper stress bound gives the lower life bound
-            lo_q = bound_q["high"].life_quantiles[li, pos(cs)]
-            hi_q = bound_q["low"].life_quantiles[li, pos(cs)]
+            lo_q = bound_q["high"].life_quantiles[li, pos[cs]]
+            hi_q = bound_q["low"].life_quantiles[li, pos[cs]]
             d["predictive_interval_life_passages"] = {
                 k: [float(a), float(b)] for k, a, b in zip(names, lo_q, hi_q)}
             d["predictive_interval_life_years"] = {
@@ -270,7 +271,7 @@ def life_query(
             d["predictive_interval_life_passages"] = None
             d["predictive_interval_life_years"] = None
         if member_q:
-            q = np.array([r.life_quantiles[li, pos(cs)] for r in member_q])
+            q = np.array([r.life_quantiles[li, pos[cs]] for r in member_q])
             d["surrogate_interval_life_passages"] = {
                 k: [float(q[:, j].min()), float(q[:, j].max())] for j, k in enumerate(names)}
             d["surrogate_interval_life_years"] = {

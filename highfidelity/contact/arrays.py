@@ -10,7 +10,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["CONTACT_CONE", "CONTACT_PROFILE", "ContactArrays"]
+__all__ = ["CONTACT_CONE", "CONTACT_PROFILE", "CONTACT_RAILS", "ContactArrays",
+           "rail_node_arrays", "wheel_rail_candidates"]
+
+#: Rails a wheel can touch, in contact-rail index order.
+CONTACT_RAILS = ("plain", "wing", "point")
 
 
 #: Contact models of :class:`ContactArrays` (``model``).
@@ -66,3 +70,40 @@ class ContactArrays(NamedTuple):
     g_c23: np.ndarray
     x_min: np.ndarray  # (nr,) contact possible for x in [x_min, x_max]
     x_max: np.ndarray
+
+
+def rail_node_arrays(track) -> dict:
+    """The contact rails' nodes as :class:`ContactArrays` holds them (``node_off``,
+    ``node_n``, ``node_x``, ``vdofs``, ``ldofs``): ``track`` is a
+    :class:`highfidelity.track.model.TrackModel`."""
+    node_off, node_n, node_x, vdofs, ldofs = [], [], [], [], []
+    off = 0
+    for name in CONTACT_RAILS:
+        rail = track.rail(name)
+        node_off.append(off)
+        node_n.append(rail.node_x_m.size)
+        off += rail.node_x_m.size
+        node_x.append(rail.node_x_m)
+        vdofs.append(np.stack([rail.dof_w, rail.dof_theta], axis=1))
+        ldofs.append(np.stack([rail.dof_v, rail.dof_psi], axis=1))
+    return dict(node_off=np.array(node_off, dtype=np.int64),
+                node_n=np.array(node_n, dtype=np.int64),
+                node_x=np.ascontiguousarray(np.concatenate(node_x), dtype=float),
+                vdofs=np.ascontiguousarray(np.concatenate(vdofs), dtype=np.int64),
+                ldofs=np.ascontiguousarray(np.concatenate(ldofs), dtype=np.int64))
+
+
+def wheel_rail_candidates() -> tuple[dict, tuple[str, ...]]:
+    """Every wheel on every rail of its side (left: plain; right, the frog side: wing and
+    point) as :class:`ContactArrays` holds them (``cand_ws``, ``cand_side``,
+    ``cand_rail``), and their labels ``axle<k>-<left|right>-<rail>``."""
+    cand_ws, cand_side, cand_rail, labels = [], [], [], []
+    for ws in range(4):
+        for side, rails in ((-1.0, ("plain",)), (1.0, ("wing", "point"))):
+            for rname in rails:
+                cand_ws.append(ws)
+                cand_side.append(side)
+                cand_rail.append(CONTACT_RAILS.index(rname))
+                labels.append(f"axle{ws + 1}-{'right' if side > 0 else 'left'}-{rname}")
+    return (dict(cand_ws=np.array(cand_ws, dtype=np.int64), cand_side=np.array(cand_side),
+                 cand_rail=np.array(cand_rail, dtype=np.int64)), tuple(labels))

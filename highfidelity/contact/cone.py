@@ -46,15 +46,13 @@ import numpy as np
 from ..geometry.point_rail import PointRailGeometry
 from ..track.model import TrackModel
 from ..vehicle.model import Vehicle
-from .arrays import CONTACT_CONE, ContactArrays
+from .arrays import CONTACT_CONE, CONTACT_RAILS, ContactArrays, rail_node_arrays, wheel_rail_candidates
 from .hertz import hertz_constants
 from .kalker import kalker_coefficients
 
 __all__ = ["ConeContactGeometry", "build_cone_contact_geometry", "CONTACT_RAILS", "GRID_DX_M",
            "GAUGE_M", "TREAD_OUTER_M", "RAIL_CROWN_RADIUS_M"]
 
-#: Rails a wheel can touch, in contact-rail index order.
-CONTACT_RAILS = ("plain", "wing", "point")
 GRID_DX_M = 0.005
 GAUGE_M = 1.435
 #: Usable tread outward of the tape circle (wheel width 135 mm, tape circle 70 mm from
@@ -163,38 +161,14 @@ def build_cone_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehi
                          ("c23", k.c23)):
             cols[key].append(np.broadcast_to(np.asarray(val, dtype=float), x.shape))
 
-    node_off, node_n, node_x, vdofs, ldofs = [], [], [], [], []
-    off = 0
-    for name in CONTACT_RAILS:
-        rail = track.rail(name)
-        node_off.append(off)
-        node_n.append(rail.node_x_m.size)
-        off += rail.node_x_m.size
-        node_x.append(rail.node_x_m)
-        vdofs.append(np.stack([rail.dof_w, rail.dof_theta], axis=1))
-        ldofs.append(np.stack([rail.dof_v, rail.dof_psi], axis=1))
-
-    # candidates: every wheel on every rail of its side
-    cand_ws, cand_side, cand_rail, labels = [], [], [], []
-    for ws in range(4):
-        for side, rails in ((-1.0, ("plain",)), (1.0, ("wing", "point"))):
-            for rname in rails:
-                cand_ws.append(ws)
-                cand_side.append(side)
-                cand_rail.append(CONTACT_RAILS.index(rname))
-                labels.append(f"axle{ws + 1}-{'right' if side > 0 else 'left'}-{rname}")
+    nodes = rail_node_arrays(track)
+    cands, labels = wheel_rail_candidates()
 
     dummy = np.zeros(1)
     arrays = ContactArrays(
         model=CONTACT_CONE,
-        cand_ws=np.array(cand_ws, dtype=np.int64),
-        cand_side=np.array(cand_side),
-        cand_rail=np.array(cand_rail, dtype=np.int64),
-        node_off=np.array(node_off, dtype=np.int64),
-        node_n=np.array(node_n, dtype=np.int64),
-        node_x=np.ascontiguousarray(np.concatenate(node_x), dtype=float),
-        vdofs=np.ascontiguousarray(np.concatenate(vdofs), dtype=np.int64),
-        ldofs=np.ascontiguousarray(np.concatenate(ldofs), dtype=np.int64),
+        **cands,
+        **nodes,
         g_off=np.array(g_off, dtype=np.int64),
         g_nx=np.array(g_n, dtype=np.int64),
         g_x0=np.array(g_x0),

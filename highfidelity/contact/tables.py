@@ -59,7 +59,7 @@ from ..geometry.point_rail import PointRailGeometry
 from ..geometry.profiles import HEAD_HALF_WIDTH_M, RailHead, WheelProfile, wheel_profile
 from ..track.model import TrackModel
 from ..vehicle.model import Vehicle
-from .arrays import CONTACT_PROFILE, ContactArrays
+from .arrays import CONTACT_PROFILE, CONTACT_RAILS, ContactArrays, rail_node_arrays, wheel_rail_candidates
 from .hertz import hertz_constants
 from .kalker import kalker_coefficients
 
@@ -67,8 +67,6 @@ __all__ = ["ContactGeometry", "build_contact_geometry", "CONTACT_RAILS", "GRID_D
            "GRID_Y_M", "GAUGE_M", "rail_heads_at", "RailTables", "tabulate_rail",
            "wing_offset_m", "wing_top_offset_m"]
 
-#: Rails a wheel can touch, in contact-rail index order.
-CONTACT_RAILS = ("plain", "wing", "point")
 GRID_DX_M = 0.005
 #: Lateral displacement of the wheelset relative to the rail: ±12 mm in 0.25 mm steps.
 GRID_Y_M = np.round(np.arange(-48, 49) * 0.25e-3, 12)
@@ -337,25 +335,8 @@ def build_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehicle: 
                          ("c23", k.c23)):
             g_cols[key].append(np.ascontiguousarray(val, dtype=float).ravel())
 
-    node_off, node_n, node_x, vdofs, ldofs = [], [], [], [], []
-    off = 0
-    for name in CONTACT_RAILS:
-        rail = track.rail(name)
-        node_off.append(off)
-        node_n.append(rail.node_x_m.size)
-        off += rail.node_x_m.size
-        node_x.append(rail.node_x_m)
-        vdofs.append(np.stack([rail.dof_w, rail.dof_theta], axis=1))
-        ldofs.append(np.stack([rail.dof_v, rail.dof_psi], axis=1))
-
-    cand_ws, cand_side, cand_rail, labels = [], [], [], []
-    for ws in range(4):
-        for side, rails in ((-1.0, ("plain",)), (1.0, ("wing", "point"))):
-            for rname in rails:
-                cand_ws.append(ws)
-                cand_side.append(side)
-                cand_rail.append(CONTACT_RAILS.index(rname))
-                labels.append(f"axle{ws + 1}-{'right' if side > 0 else 'left'}-{rname}")
+    nodes = rail_node_arrays(track)
+    cands, labels = wheel_rail_candidates()
     xmin, xmax = [], []
     for name in CONTACT_RAILS:
         rail = track.rail(name)
@@ -365,14 +346,8 @@ def build_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehicle: 
     dummy = np.zeros(1)
     arrays = ContactArrays(
         model=CONTACT_PROFILE,
-        cand_ws=np.array(cand_ws, dtype=np.int64),
-        cand_side=np.array(cand_side),
-        cand_rail=np.array(cand_rail, dtype=np.int64),
-        node_off=np.array(node_off, dtype=np.int64),
-        node_n=np.array(node_n, dtype=np.int64),
-        node_x=np.ascontiguousarray(np.concatenate(node_x), dtype=float),
-        vdofs=np.ascontiguousarray(np.concatenate(vdofs), dtype=np.int64),
-        ldofs=np.ascontiguousarray(np.concatenate(ldofs), dtype=np.int64),
+        **cands,
+        **nodes,
         g_off=np.array(g_off, dtype=np.int64),
         g_nx=np.array(g_nx, dtype=np.int64),
         g_x0=np.array(g_x0),

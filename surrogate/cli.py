@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from highfidelity.cli import Parser, integer, print_json
+from highfidelity.cli import Parser, add_solver_run_args, integer, print_json
 from highfidelity.params import ParameterError
 
 from .prediction import predict_summary, stress_table
@@ -297,14 +297,7 @@ def _add_adapt_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test", metavar="DIR", default=None,
                    help="held-out test dataset of the final model (default: its check runs)")
     p.add_argument("--seed", type=integer, default=0, help="seed of every draw (default 0)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
-    p.add_argument("--workers", type=integer, default=None, metavar="K",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--settings", default=None, metavar="FILE",
-                   help="solver settings (TOML, keys of SolverSettings; default: production values)")
-    p.add_argument("--turnout", default=None, metavar="FILE",
-                   help="turnout parameters (TOML); keys not given keep the defaults")
+    add_solver_run_args(p)
     p.add_argument("--cycle-floor-mpa", type=float, default=1.0, metavar="MPA",
                    help="drop rainflow cycles with a smaller range (default 1, as the shipped data)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars (as --quiet)")

@@ -11,7 +11,7 @@ import sys
 
 from ..geometry.turnout import load_turnout
 from ..runs.generate import load_settings, run_design
-from .program import integer, json_format, print_json, quiet_dask, show_progress
+from .program import add_solver_run_args, json_format, print_json, quiet_dask, show_progress
 
 __all__ = ["register"]
 
@@ -52,14 +52,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                     "same command to resume after a crash), then writes the dataset there.")
     p.add_argument("--design", required=True, metavar="FILE", help="design file (frog design)")
     p.add_argument("--out", required=True, metavar="DIR", help="run and dataset directory")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
-    p.add_argument("--workers", type=integer, default=None, metavar="K",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--settings", default=None, metavar="FILE",
-                   help="solver settings (TOML, keys of SolverSettings; default: production values)")
-    p.add_argument("--turnout", default=None, metavar="FILE",
-                   help="turnout parameters (TOML); keys not given keep the defaults")
+    add_solver_run_args(p)
     p.add_argument("--retry-failed", action="store_true", help="run cases recorded as failed again")
     p.add_argument("--cycle-floor-mpa", type=float, default=0.0, metavar="MPA",
                    help="drop rainflow cycles with a smaller range, MPa (default 0: keep all)")

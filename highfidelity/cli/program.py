@@ -390,6 +390,18 @@ def add_turnout_arg(p: argparse.ArgumentParser) -> None:
                    help="turnout parameters (TOML); keys not given keep the defaults")
 
 
+def add_solver_run_args(p: argparse.ArgumentParser) -> None:
+    """The options of a command that runs the solver on Dask (``frog generate``, ``frog
+    adapt``): ``--scheduler``, ``--workers``, ``--settings``, ``--turnout``."""
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=integer, default=None, metavar="K",
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--settings", default=None, metavar="FILE",
+                   help="solver settings (TOML, keys of SolverSettings; default: production values)")
+    add_turnout_arg(p)
+
+
 def parse_sets(items: list[str] | None, *, option: str = "--set") -> dict[str, float]:
     """``--set NAME=VALUE`` pairs → {name: float}; an unknown name is refused here (with
     the closest input's name), the values by ``Case`` (for ``--cov``, by the input law)."""

@@ -75,3 +75,58 @@ def test_readme_example_runs(line, body, shims, tmp_path):
                        text=True, cwd=tmp_path, env=env, timeout=900)
     assert r.returncode == 0, f"README.md:{line}\n{body}\n{r.stdout[-2000:]}\n{r.stderr[-3000:]}"
     assert "Traceback" not in r.stderr and "Warning:" not in r.stderr, r.stderr[-3000:]
+
+
+# --- links: every relative link and image of the README and docs/*.md resolves -------------
+
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def _prose(text: str) -> str:
+    """The text outside fenced code blocks and inline code (links there are not links)."""
+    text = re.sub(r"^```.*?^```", "", text, flags=re.S | re.M)
+    return re.sub(r"`[^`\n]*`", "", text)
+
+
+def heading_anchors(text: str) -> set[str]:
+    """GitHub's anchors of a markdown file's headings: lower case, punctuation dropped
+    (letters, digits, ``_``, ``-`` and spaces kept), spaces to ``-``, ``-N`` on repeats."""
+    seen: dict[str, int] = {}
+    out = set()
+    for line in re.sub(r"^```.*?^```", "", text, flags=re.S | re.M).splitlines():
+        m = re.match(r"#{1,6} (.*)", line)
+        if not m:
+            continue
+        slug = re.sub(r"[^\w\- ]", "", m.group(1).strip().lower()).replace(" ", "-")
+        n = seen.get(slug, 0)
+        seen[slug] = n + 1
+        out.add(slug if n == 0 else f"{slug}-{n}")
+    return out
+
+
+def broken_links(path: Path) -> list[str]:
+    """The relative links and images of ``path`` whose file or heading does not exist."""
+    bad = []
+    for target in LINK.findall(_prose(path.read_text())):
+        if re.match(r"[a-z][a-z0-9+.-]*:", target):      # http:, https:, mailto:
+            continue
+        file_part, _, anchor = target.partition("#")
+        dest = (path.parent / file_part).resolve() if file_part else path
+        if not dest.exists():
+            bad.append(f"{path.relative_to(ROOT)}: {target} (no such file)")
+        elif anchor and dest.suffix == ".md" and anchor not in heading_anchors(dest.read_text()):
+            bad.append(f"{path.relative_to(ROOT)}: {target} (no such heading)")
+    return bad
+
+
+def test_heading_anchors_follow_github():
+    """Checked against anchors GitHub renders for headings of this README."""
+    text = "# A\n## `frog track` — the finite-element model\n## Tables (`--csv`)\n## A\n"
+    assert heading_anchors(text) == {"a", "frog-track--the-finite-element-model",
+                                     "tables---csv", "a-1"}
+
+
+def test_readme_and_docs_links_resolve():
+    files = [README, *sorted((ROOT / "docs").glob("*.md"))]
+    bad = [b for f in files for b in broken_links(f)]
+    assert not bad, "\n".join(bad)

@@ -26,7 +26,7 @@ wrong is refused, not re-signed).
 it.  A change that moves solver code without changing a number (a module renamed or split,
 a package restructured) changes that digest, and the shipped data would then name a solver
 that no longer exists.  After checking that the passages are bit-identical before and after
-the change (``tools/passage_regression.py``, README "Provenance"), the recorded digest is
+the change (``tools/passage_regression.py``, docs/model.md "Provenance"), the recorded digest is
 rewritten, in place, by
 
     python -m highfidelity.digest --restamp --from OLD_DIGEST --bit-identical DIR [DIR ...]

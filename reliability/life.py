@@ -54,7 +54,7 @@ from .sn import LifeSettings, TrafficMix
 __all__ = ["DEFAULT_TRAFFIC", "default_model_dir", "life_query", "load_models",
            "INTERVAL_SAMPLES", "DEFAULT_SAMPLES", "LIFE_FORMAT"]
 
-#: ``format`` of the JSON of ``frog life`` (layout in the README's "JSON layouts").
+#: ``format`` of the JSON of ``frog life`` (layout in docs/output_formats.md, "JSON layouts").
 LIFE_FORMAT = "frog-fatigue/life/2"  # 2: a probability never observed is null + its upper bound
 
 DEFAULT_TRAFFIC = "passenger=640,freight=1500"

@@ -2,7 +2,7 @@
 writes next to ``report.json`` (``frog predict --csv``: :func:`surrogate.prediction.stress_table`).
 
 One row per survival level and section; the column names carry their units
-(:data:`LIFE_COLUMNS`, documented in the README); ``_low``/``_high`` columns are the
+(:data:`LIFE_COLUMNS`, documented in docs/output_formats.md); ``_low``/``_high`` columns are the
 ensemble members' min–max, as in the JSON.  Written by
 :func:`highfidelity.tables.write_table` (CSV, or Parquet by the ``.parquet`` extension).
 pandas is imported only when a table is made.

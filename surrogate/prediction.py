@@ -11,7 +11,7 @@ import warnings
 __all__ = ["PREDICT_FORMAT", "STRESS_COLUMNS", "stress_table", "predict_summary"]
 
 
-#: ``format`` of the JSON of ``frog predict`` (layout in the README's "JSON layouts").
+#: ``format`` of the JSON of ``frog predict`` (layout in docs/output_formats.md, "JSON layouts").
 PREDICT_FORMAT = "frog-fatigue/predict/1"
 
 #: Columns of the stress table of ``frog predict --csv``, in order: the JSON's per-section

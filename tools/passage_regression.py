@@ -2,8 +2,8 @@
 
 A change that moves solver code (a module moved, split or renamed, imports rewritten)
 changes :func:`highfidelity.solver_source_digest` without changing a number.  Before the
-shipped data are restamped (``python -m highfidelity.digest --restamp``, README
-"Provenance"), show that every passage is bit-identical:
+shipped data are restamped (``python -m highfidelity.digest --restamp``,
+docs/model.md "Provenance"), show that every passage is bit-identical:
 
     python tools/passage_regression.py record before.npz     # on the tree before the change
     python tools/passage_regression.py record after.npz      # on the tree after it

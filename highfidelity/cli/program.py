@@ -375,8 +375,8 @@ def add_common_options(parser: argparse.ArgumentParser, *, on_subcommand: bool =
 
 
 def json_format(command: str) -> str:
-    """The ``format`` key of a command's JSON output (layouts in the README's "JSON
-    layouts"; the number changes whenever a key is renamed or removed)."""
+    """The ``format`` key of a command's JSON output (layouts in docs/output_formats.md,
+    "JSON layouts"; the number changes whenever a key is renamed or removed)."""
     return f"frog-fatigue/{command}/1"
 
 

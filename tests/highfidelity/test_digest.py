@@ -22,7 +22,7 @@ MODELS = sorted(p.parent for p in (ROOT / "surrogate" / "models").glob("*/model.
 def test_shipped_data_records_this_solver():
     """Every shipped dataset, run and model names the solver in this tree: a change to the
     solver's sources (even a pure move) must regenerate the data or, once the passages are
-    shown bit-identical, restamp it (README "Provenance")."""
+    shown bit-identical, restamp it (docs/model.md "Provenance")."""
     digest = highfidelity.solver_source_digest()
     for d in DATASETS:
         assert json.loads((d / "manifest.json").read_text())[SOLVER_DIGEST_KEY] == digest, d

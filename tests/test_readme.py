@@ -130,3 +130,14 @@ def test_readme_and_docs_links_resolve():
     files = [README, *sorted((ROOT / "docs").glob("*.md"))]
     bad = [b for f in files for b in broken_links(f)]
     assert not bad, "\n".join(bad)
+
+
+def test_readme_headline_tables_are_the_reference_ones():
+    """The tables the README's quick tour shows are rows of docs/commands.md's, so the two
+    cannot drift apart."""
+    m = re.search(r"^## The command line\n(.*?)^## ", README.read_text(), flags=re.S | re.M)
+    assert m, "README has no '## The command line' section"
+    reference = set((ROOT / "docs" / "commands.md").read_text().splitlines())
+    rows = [line for line in m.group(1).splitlines() if line.startswith("|")]
+    assert rows, "the quick tour shows no table"
+    assert not [r for r in rows if r not in reference]

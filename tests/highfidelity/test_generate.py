@@ -165,7 +165,7 @@ def test_resume_after_the_run_is_killed(tmp_path):
     log = open(tmp_path / "log.txt", "w")
     proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300  # generous: a loaded 2-core machine compiles slowly
         while len(_part_ids(out)) < 2:
             assert proc.poll() is None, (tmp_path / "log.txt").read_text()[-2000:]
             assert time.monotonic() < deadline, "no parts written in time"

@@ -49,6 +49,7 @@ def test_rigid_transfer_lies_in_the_published_range(geometries):
     assert f["transfer_start_x_m"] < p["transfer_start_x_m"]
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_profile_passage_runs_and_reports_its_diagnostics():
     """A full nominal passage in the profile model: the static start carries the weight
     (8 wheel loads sum to M g) and the diagnostics are there."""
@@ -66,6 +67,7 @@ def test_profile_passage_runs_and_reports_its_diagnostics():
     assert d["peak_wheel_load_factor"] > 1.0
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_dip_gives_jenkins_p2_force():
     """A wheel over a prescribed dip of total angle 2α on the flexible plain track: the
     peak wheel load lies within ±20 % of Jenkins et al.'s (1974) P2 formula
@@ -94,6 +96,7 @@ def test_dip_gives_jenkins_p2_force():
     assert peak == pytest.approx(p2, rel=0.2)
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_static_wheel_on_plain_track_has_hertz_approach():
     """A wheel pressed on the rail: the table's Hertz constant equals the closed form
     (Johnson 1985, eq. 4.39) for the wheel's rolling radius, its straight 1:40 tread
@@ -133,7 +136,7 @@ def test_static_wheel_on_plain_track_has_hertz_approach():
     assert ch == pytest.approx(ref.c_hertz, rel=2e-3)
 
 
-@pytest.mark.parametrize("vehicle", ["passenger", "freight"])
+@pytest.mark.parametrize("vehicle", ["passenger", pytest.param("freight", marks=pytest.mark.slow)])
 def test_frog_peak_is_jenkins_p2_of_the_rigid_path_kink(vehicle, geometries):
     """The nominal passage's peak frog-side wheel load is the P2 force of the rigid wheel
     path's largest slope change (the independent reference: Jenkins et al.'s 1974 formula,

@@ -45,6 +45,7 @@ def check(vehicle):
     assert abs(fine.critical_section_m - x) <= 0.15 + 1e-9
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_convergence_passenger():
     check("passenger")
 

@@ -67,6 +67,7 @@ def cluster():
         yield c
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_local_cluster_of_two_end_to_end(tmp_path):
     design = _design(tmp_path, 4, seed=5)
     out = tmp_path / "out"
@@ -117,6 +118,7 @@ def test_failed_cases_recorded_not_data(tmp_path, cluster):
     assert again["n_computed"] == 2 and again["n_failed"] == 2 and again["complete"]
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_worker_killed_mid_case_is_retried(tmp_path, cluster):
     from distributed import Client
 
@@ -198,6 +200,7 @@ def test_resume_after_the_run_is_killed(tmp_path):
     assert not list((out / PARTS_DIR).glob(".*"))
 
 
+@pytest.mark.slow  # minutes on two cores: the slow tier (make test-slow) keeps it
 def test_a_vehicle_files_design_runs_on_the_workers(tmp_path, cluster):
     """A design for a vehicle that is no preset (a file: the empty C70 renamed, a heavier
     body) runs on the cluster's workers without the file (the design carries the

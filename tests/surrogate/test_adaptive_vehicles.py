@@ -30,6 +30,11 @@ from highfidelity.solver.runner import SolverSettings
 from highfidelity.vehicle.presets import preset_file, resolve_vehicle, vehicle_digest
 from reliability.cli import main
 
+# The whole module runs the solver and trains in rounds (minutes on two cores): the slow
+# tier (make test-slow) keeps it; tests/surrogate/test_adaptive.py keeps the adaptive
+# driver's stopping rules and its kill -9 resume in the default tier.
+pytestmark = pytest.mark.slow
+
 SHORT = SolverSettings(lead_start_m=-0.5, duration_s=0.045, history_length_m=2.0)
 SHORT_TOML = "[settings]\nlead_start_m = -0.5\nduration_s = 0.045\nhistory_length_m = 2.0\n"
 ROUNDS = ["--initial", "8", "--check-initial", "9", "--budget", "18", "--batch", "4", "--check", "2",

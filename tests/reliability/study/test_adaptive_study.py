@@ -28,6 +28,11 @@ from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
 from reliability.cli import main
 
+# The whole module runs the solver and trains in rounds (minutes on two cores): the slow
+# tier (make test-slow) keeps it; tests/surrogate/test_adaptive.py keeps the adaptive
+# driver's stopping rules and its kill -9 resume in the default tier.
+pytestmark = pytest.mark.slow
+
 STUDY = """\
 [study]
 name = "tiny-adaptive"

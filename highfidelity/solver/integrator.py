@@ -194,15 +194,15 @@ def imex_accelerations(track, a, fs):
     """a ← G a in place: the IMEX step's accelerations from the force residual in ``a``.
     The forces of the coupled DOFs are kept in ``fs`` first; then G's diagonal for every
     DOF, then the off-diagonal entries of the rows the damping or ties couple."""
-    for k in range(track.g_dofs.size):
-        fs[k] = a[track.g_dofs[k]]
+    for k in range(track.g_dofs.size):  # unsigned indices: no negative-index checks
+        fs[k] = a[np.uint64(track.g_dofs[k])]
     for i in range(a.size):
         a[i] *= track.g_diag[i]
     for r in range(track.g_rows.size):
-        i = track.g_rows[r]
+        i = np.uint64(track.g_rows[r])
         s = a[i]
         for k in range(track.g_ptr[r], track.g_ptr[r + 1]):
-            s += track.g_vals[k] * fs[track.g_cols[k]]
+            s += track.g_vals[k] * fs[np.uint64(track.g_cols[k])]
         a[i] = s
 
 
@@ -251,51 +251,51 @@ def _bsr_sub_matvec(indptr, indices, data, x, out):
 
 
 @njit(cache=True)
-def _stencil_sub_matvec(seg, coef, x, out):
-    """out −= S·x for the rails' three-point stencils of :class:`TrackArrays` (the IMEX
-    loop's numbering: each rail's w, θ, v, ψ contiguous, between ghost DOFs).
+def _stencil_matvec(seg, coef, x, out):
+    """out ← 0 − S·x at the rails' rows, for the rails' three-point stencils of
+    :class:`TrackArrays` (the IMEX loop's numbering: each rail's w, θ, v, ψ contiguous,
+    between ghost DOFs); ``out`` is not read (the bits of ``out −= S·x`` on a zeroed
+    ``out``, the caller zeroes the other rows).
 
-    No index arrays and a fixed pattern per node: the loop streams the coefficients and
-    the runs of x (the same product as the rails' part of :func:`_bsr_sub_matvec`,
-    summed in another order)."""
+    No index arrays and a fixed pattern per node: per rail and row, one pass over the
+    run that streams six coefficient rows and the two runs of x it couples (views: no
+    index arithmetic, so no negative-index checks, and a loop the compiler vectorises;
+    the same product as the rails' part of :func:`_bsr_sub_matvec`, summed in another
+    order, and per element the same operations in the same order as solver 0.4.0's
+    one pass over the nodes)."""
     for r in range(seg.shape[0]):
         c0 = seg[r, 0]
-        dw = seg[r, 2]
-        dq = seg[r, 3]
-        dv = seg[r, 4]
-        dp = seg[r, 5]
-        for i in range(seg[r, 1]):
-            k = c0 + i
-            w0 = x[dw + i - 1]
-            w1 = x[dw + i]
-            w2 = x[dw + i + 1]
-            q0 = x[dq + i - 1]
-            q1 = x[dq + i]
-            q2 = x[dq + i + 1]
-            v0 = x[dv + i - 1]
-            v1 = x[dv + i]
-            v2 = x[dv + i + 1]
-            p0 = x[dp + i - 1]
-            p1 = x[dp + i]
-            p2 = x[dp + i + 1]
-            out[dw + i] -= ((coef[0, k] * w0 + coef[1, k] * w1 + coef[2, k] * w2)
-                            + (coef[3, k] * q0 + coef[4, k] * q1 + coef[5, k] * q2))
-            out[dq + i] -= ((coef[6, k] * w0 + coef[7, k] * w1 + coef[8, k] * w2)
-                            + (coef[9, k] * q0 + coef[10, k] * q1 + coef[11, k] * q2))
-            out[dv + i] -= ((coef[12, k] * v0 + coef[13, k] * v1 + coef[14, k] * v2)
-                            + (coef[15, k] * p0 + coef[16, k] * p1 + coef[17, k] * p2))
-            out[dp + i] -= ((coef[18, k] * v0 + coef[19, k] * v1 + coef[20, k] * v2)
-                            + (coef[21, k] * p0 + coef[22, k] * p1 + coef[23, k] * p2))
+        m = seg[r, 1]
+        for pair in range(2):  # (w, θ) rows, then (v, ψ)
+            da = seg[r, 2 + 2 * pair]
+            db = seg[r, 3 + 2 * pair]
+            xa = x[da - 1:da + m + 1]  # the run with its two ghosts
+            xb = x[db - 1:db + m + 1]
+            for row in range(2):
+                o = out[da:da + m] if row == 0 else out[db:db + m]
+                b = 12 * pair + 6 * row
+                k0 = coef[b, c0:c0 + m]
+                k1 = coef[b + 1, c0:c0 + m]
+                k2 = coef[b + 2, c0:c0 + m]
+                k3 = coef[b + 3, c0:c0 + m]
+                k4 = coef[b + 4, c0:c0 + m]
+                k5 = coef[b + 5, c0:c0 + m]
+                for i in range(m):
+                    o[i] = 0.0 - ((k0[i] * xa[i] + k1[i] * xa[i + 1] + k2[i] * xa[i + 2])
+                                  + (k3[i] * xb[i] + k4[i] * xb[i + 1] + k5[i] * xb[i + 2]))
 
 
 @njit(cache=True)
 def _rows_sub_matvec(rows, ptr, cols, vals, x, out):
-    """out −= A·x for A as a list of its non-empty rows (CSR over those rows)."""
+    """out −= A·x for A as a list of its non-empty rows (CSR over those rows; rows of
+    equal length together keep the trip count predictable).  The indices are taken as
+    unsigned: they are never negative, and no negative-index check runs."""
     for r in range(rows.size):
         s = 0.0
         for k in range(ptr[r], ptr[r + 1]):
-            s += vals[k] * x[cols[k]]
-        out[rows[r]] -= s
+            s += vals[k] * x[np.uint64(cols[k])]
+        i = np.uint64(rows[r])
+        out[i] -= s
 
 
 @njit(cache=True)
@@ -311,7 +311,7 @@ def track_forces(track, u, vt, at):
     loop's layout where the arrays hold it, else solver 0.3.0's block-sparse one)."""
     at[:] = 0.0
     if track.st_seg.shape[0] > 0:  # the IMEX loop's layout
-        _stencil_sub_matvec(track.st_seg, track.st_coef, u, at)
+        _stencil_matvec(track.st_seg, track.st_coef, u, at)
         _rows_sub_matvec(track.kx_rows, track.kx_ptr, track.kx_cols, track.kx_vals, u, at)
         _rows_sub_matvec(track.cx_rows, track.cx_ptr, track.cx_cols, track.cx_vals, vt, at)
     else:

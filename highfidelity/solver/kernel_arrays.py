@@ -111,7 +111,7 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
     rest = Kp - S
     assert rest.shape == (n, n)
     return (np.array(seg, dtype=np.int64), np.ascontiguousarray(np.concatenate(coef_cols, axis=1)),
-            *_row_list(rest))
+            *_row_list(rest, order_by_count=True))
 
 
 def _row_list(A: sp.csr_matrix, order_by_count: bool = False) -> tuple:
@@ -169,7 +169,7 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
         bsr = (np.zeros(1, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, 2, 2)))
         coo = (np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), none)
         stencil = stencil_layout(track, perm, Kp)
-        damping = _row_list(Cp)
+        damping = _row_list(Cp, order_by_count=True)
         Gk = sp.csr_matrix(P @ G @ P.T)
         diag = Gk.diagonal().astype(float)
         rows, ptr, cols, vals = _row_list(Gk - sp.diags(diag), order_by_count=True)

@@ -226,7 +226,6 @@ def test_life_and_compare_answer_from_the_adaptive_study(study, tmp_path, capsys
     assert cmp["levels"]["99"]["median_life_ratio"] == pytest.approx(1.0, rel=1e-12)
 
 
-@pytest.mark.slow
 def test_a_larger_budget_continues_the_design_in_place(study, cluster, capsys):
     """budget 16 → 19: the adaptive stage is stale, and its rerun adds one round to the
     two finished ones (their parts untouched), then everything after it reruns."""
@@ -248,7 +247,6 @@ def test_a_larger_budget_continues_the_design_in_place(study, cluster, capsys):
     assert a["state"] == "done" and a["rounds"] == 3 and a["stopped_by"] == "budget"
 
 
-@pytest.mark.slow
 def test_kill_9_in_the_adaptive_stage_then_rerun(tmp_path):
     """``frog study run`` (its own process, one local worker) killed with SIGKILL once
     round 1's first solver case is written; the rerun completes, computing none of the

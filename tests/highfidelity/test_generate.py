@@ -4,7 +4,10 @@ whole run is killed (SIGKILL), a worker killed mid-case, recorded failures, and 
 The reference for "nothing lost, nothing twice" is the design itself: the dataset must hold
 every design case exactly once, with the design's inputs, and a case's stresses must equal
 those of the same case run directly on an in-process Solver (the solver is deterministic).
-Runs are short (SolverSettings below) and clusters are small and always closed."""
+Runs are short (``tests.passages.SHORT``) and clusters are small and always closed; the
+default tier's resume and failure tests run their in-process part on a cluster of one
+worker thread in this process (the solvers already built here), the slow tier's on
+worker processes."""
 import json
 import os
 import signal
@@ -25,8 +28,11 @@ from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
 from highfidelity.solver.runner import Solver, SolverSettings
 
-SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
-SHORT_TOML = "[settings]\nlead_start_m = -1.0\ntrail_end_m = 0.0\nhistory_length_m = 1.0\n"
+from ..passages import SHORT, settings_toml
+from ..processes import kill_group
+
+#: Runs long enough to be killed inside (≥ 1 s: until the trailing axle reaches the tip).
+TO_THE_TIP = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 
 # `frog generate` as the user runs it
 CLI = """
@@ -77,7 +83,7 @@ def test_local_cluster_of_two_end_to_end(tmp_path):
     assert s["n_ok"] == len(ds) >= 1
     m = ds.manifest
     assert m["design"]["seed"] == 5 and m["design"]["method"] == "sobol" and m["command"] == "test"
-    assert m["solver_settings"]["history_length_m"] == 1.0 and m["vehicle"]["name"] == "c70"
+    assert m["solver_settings"]["history_length_m"] == SHORT.history_length_m and m["vehicle"]["name"] == "c70"
     assert m["vehicle_sha256"] == Solver("freight", settings=SHORT).vehicle_sha256
     assert m["timing"]["wall_s"]["n"] == len(ds) and "youngs_modulus_pa" in m["turnout"]
     assert ds.peak_stress_mpa.shape == (len(ds), len(m["sections_m"]))
@@ -101,19 +107,21 @@ def test_local_cluster_of_two_end_to_end(tmp_path):
     assert (out / "manifest.json").read_bytes() == before
 
 
-def test_failed_cases_recorded_not_data(tmp_path, cluster):
+def test_failed_cases_recorded_not_data(tmp_path, inprocess_scheduler):
     """dt = 1e-4 s is far above the explicit stability limit: every run is unstable."""
+    import dataclasses
+
     design = save_design(make_design("freight", 2, seed=1, include_nominal=False), tmp_path / "d.parquet")
-    bad = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0, dt_s=1e-4)
+    bad = dataclasses.replace(SHORT, dt_s=1e-4)
     out = tmp_path / "out"
-    s = run_design(design, out, scheduler=cluster.scheduler_address, settings=bad, progress=False)
+    s = run_design(design, out, scheduler=inprocess_scheduler, settings=bad, progress=False)
     assert s["complete"] and s["n_ok"] == 0 and s["n_failed"] == 2
     ds = _check_complete(out, design)
     assert len(ds) == 0 and all("SimulationError" in f["reason"] and "unstable" in f["reason"]
                                 for f in ds.failures)
-    assert run_design(design, out, scheduler=cluster.scheduler_address, settings=bad,
+    assert run_design(design, out, scheduler=inprocess_scheduler, settings=bad,
                       progress=False)["n_computed"] == 0
-    again = run_design(design, out, scheduler=cluster.scheduler_address, settings=bad,
+    again = run_design(design, out, scheduler=inprocess_scheduler, settings=bad,
                        progress=False, retry_failed=True)
     assert again["n_computed"] == 2 and again["n_failed"] == 2 and again["complete"]
 
@@ -143,7 +151,7 @@ def test_worker_killed_mid_case_is_retried(tmp_path, cluster):
 
     t = threading.Thread(target=killer, daemon=True)
     t.start()
-    s = run_design(design, out, scheduler=cluster.scheduler_address, settings=SHORT, progress=False)
+    s = run_design(design, out, scheduler=cluster.scheduler_address, settings=TO_THE_TIP, progress=False)
     t.join(5)
     assert killed, "no worker was seen executing a case"
     assert s["complete"] and s["errors"] == [] and s["n_ok"] + s["n_failed"] == 5
@@ -158,9 +166,13 @@ def test_worker_killed_mid_case_is_retried(tmp_path, cluster):
         os.kill(killed["pid"], 0)
 
 
-def test_resume_after_the_run_is_killed(tmp_path):
+def test_resume_after_the_run_is_killed(tmp_path, inprocess_scheduler):
+    """``frog generate --workers 2`` killed (SIGKILL to its process group: the client and
+    its worker processes, like kill -9 / a crash) after two finished cases; the rerun (in
+    this process, on its in-process cluster: the same ``run_design``) computes only the
+    rest, keeps the finished parts and recomputes a torn one."""
     design = _design(tmp_path, 4, seed=13)
-    (tmp_path / "short.toml").write_text(SHORT_TOML)
+    (tmp_path / "short.toml").write_text(settings_toml())
     out = tmp_path / "out"
     argv = [sys.executable, "-c", CLI, "generate", "--design", str(design), "--out", str(out),
             "--workers", "2", "--settings", str(tmp_path / "short.toml"), "--no-progress"]
@@ -173,24 +185,16 @@ def test_resume_after_the_run_is_killed(tmp_path):
             assert time.monotonic() < deadline, "no parts written in time"
             time.sleep(0.05)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the client and its worker processes, like kill -9 / a crash
-        proc.wait()
+        kill_group(proc, timeout_s=20)
         log.close()
-    deadline = time.monotonic() + 20
-    while True:  # nothing of the killed run is left running
-        try:
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            break
-        assert time.monotonic() < deadline, "processes of the killed run are still alive"
-        time.sleep(0.1)
     done = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / PARTS_DIR).glob("case-*")}
     assert 2 <= len(done) < 5 and not (out / "manifest.json").exists()
     # a torn/damaged part (not something the atomic writes produce) is recomputed, not loaded
     victim = sorted(done)[0]
     (out / PARTS_DIR / victim).write_bytes(b"PAR1")
     (out / PARTS_DIR / ".case-00000003.ok.parquet.999.tmp").write_bytes(b"half")
-    s = run_design(design, out, workers=2, settings=load_settings(tmp_path / "short.toml"), progress=False)
+    s = run_design(design, out, scheduler=inprocess_scheduler,
+                   settings=load_settings(tmp_path / "short.toml"), progress=False)
     assert s["complete"] and s["n_skipped"] == len(done) - 1 and s["n_computed"] == 5 - len(done) + 1
     _check_complete(out, design)
     for name, stat in done.items():  # finished parts were kept, not recomputed
@@ -252,7 +256,7 @@ def test_refusals(tmp_path):
 
 def test_settings_file(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text(SHORT_TOML)
+    p.write_text(settings_toml())
     assert load_settings(p) == SHORT
     p.write_text("lead_start_m = -1.0\nhistory_lenght_m = 1.0\n")
     with pytest.raises(ParameterError, match="unknown key 'history_lenght_m'.*history_length_m"):

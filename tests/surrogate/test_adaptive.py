@@ -9,8 +9,6 @@ the measures they read (the decision is a pure function of them) and, in the slo
 end to end.
 """
 import json
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -23,12 +21,12 @@ from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
 from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
-from highfidelity.solver.runner import SolverSettings
 from surrogate.adaptive import StopRules, adaptive_design, load_state, rules_met, stop_reason
 from surrogate.train import TrainConfig
 
-SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
-SHORT_TOML = "[settings]\nlead_start_m = -1.0\ntrail_end_m = 0.0\nhistory_length_m = 1.0\n"
+from ..passages import SHORT, settings_toml
+from ..processes import kill_group
+
 TINY = dict(initial=8, check_initial=9, batch=4, check=2, candidates=256, ensemble=2, trials=0,
             workers=2, settings=SHORT, cycle_floor_mpa=1.0)
 CLI = """
@@ -89,11 +87,12 @@ def test_bad_settings_are_refused_before_anything_is_written(tmp_path):
     assert not out.exists()
 
 
-def test_resume_after_the_driver_is_killed(tmp_path):
+def test_resume_after_the_driver_is_killed(tmp_path, inprocess_scheduler):
     """``frog adapt`` killed (SIGKILL, its workers with it) during round 1's solver runs;
-    the same call again finishes round 1 and stops on its budget, every case once, round 0
-    untouched; train-surrogate on the result calibrates on the check runs."""
-    (tmp_path / "short.toml").write_text(SHORT_TOML)
+    the same call again (in this process, its runs on the in-process cluster) finishes
+    round 1 and stops on its budget, every case once, round 0 untouched; train-surrogate
+    on the result calibrates on the check runs."""
+    (tmp_path / "short.toml").write_text(settings_toml())
     out = tmp_path / "adapt"
     argv = [sys.executable, "-c", CLI, "adapt", "--vehicle", "freight", "--out", str(out),
             "--initial", "8", "--check-initial", "9", "--batch", "4", "--check", "2",
@@ -110,25 +109,17 @@ def test_resume_after_the_driver_is_killed(tmp_path):
             assert time.monotonic() < deadline, "round 1 never started"
             time.sleep(0.05)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+        kill_group(proc)  # nothing of the killed run is left running
         log.close()
-    deadline = time.monotonic() + 30
-    while True:  # nothing of the killed run is left running
-        try:
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            break
-        assert time.monotonic() < deadline, "processes of the killed run are still alive"
-        time.sleep(0.1)
     state = load_state(out)
     assert [rs["status"] for rs in state["rounds"]] == ["trained", "selected"]
     r0 = out / "rounds" / "000"
     parts0, model0 = _parts(r0 / "run"), (r0 / "model" / "weights.safetensors").stat().st_mtime_ns
     parts1 = _parts(r1)
     assert 1 <= len(parts1) < 6
+    here = {**TINY, "workers": None, "scheduler": inprocess_scheduler}
     res = adaptive_design("freight", out, budget=24, stop=StopRules(None, None), seed=0,
-                          train_final=False, config=TrainConfig(), **TINY)
+                          train_final=False, config=TrainConfig(), **here)
     assert res.stopped_by == "budget" and res.n_runs == 24 and res.n_check == 11
     assert len(res.rounds) == 2 and all(rs["status"] == "trained" for rs in res.rounds)
     assert _parts(r0 / "run") == parts0                          # round 0 not recomputed
@@ -152,11 +143,11 @@ def test_resume_after_the_driver_is_killed(tmp_path):
     assert "names as its calibration runs" in tr.report["interval"]["calibrated_on"]
     # the same call once more does nothing
     again = adaptive_design("freight", out, budget=24, stop=StopRules(None, None), seed=0,
-                            train_final=False, config=TrainConfig(), **TINY)
+                            train_final=False, config=TrainConfig(), **here)
     assert again.n_runs == 24 and _parts(r1) == after
     with pytest.raises(ParameterError, match="different batch"):
         adaptive_design("freight", out, budget=24, stop=StopRules(None, None), seed=0,
-                        train_final=False, config=TrainConfig(), **{**TINY, "batch": 5})
+                        train_final=False, config=TrainConfig(), **{**here, "batch": 5})
 
 
 @pytest.mark.slow

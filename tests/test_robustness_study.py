@@ -2,10 +2,13 @@
 during the training, then a rerun completes with every case exactly once.
 
 A one-vehicle tiny study (the loaded C70, 11 + 1 training and 4 test runs of shortened
-passages) is run by a real ``frog study run --workers 1`` in its own process group.  It
-is killed (SIGKILL to the driver alone; its local worker dies with it,
-``tests/test_robustness_runs.py``) after its first finished solver case, and again when
-it logs the start of the training; the third run completes.
+passages, ``tests.passages.SHORT``) is run by a real ``frog study run --workers 1`` in its
+own process group.  It is killed (SIGKILL to the driver alone; its local worker dies with
+it, ``tests/test_robustness_runs.py``) after its first finished solver case, and again
+when it logs the start of the training; the third run completes — in this process
+(:func:`reliability.study.runner.run_study`, what ``frog study run`` calls), on a cluster
+of one worker thread here, so that its spot check and report reuse the solver this
+process has already built instead of building it in two more processes.
 
 References: the design (every case exactly once, by id and inputs; the parts finished
 before a kill are kept, same inode and mtime), the manifest (it never claims a stage
@@ -29,6 +32,8 @@ from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
 from highfidelity.runs.generate import PARTS_DIR
 
+from .passages import settings_toml
+
 STUDY = """\
 [study]
 name = "killed"
@@ -45,11 +50,7 @@ spread = 1.5
 n = 4
 method = "lhs"
 seed = 8
-[solver]
-lead_start_m = -0.5
-duration_s = 0.045
-history_length_m = 2.0
-[surrogate]
+{solver}[surrogate]
 trials = 1
 ensemble = 3
 max_epochs = 400
@@ -70,7 +71,7 @@ samples = 1000
 box_samples = 100
 sobol_samples = 16
 interval_samples = 0
-"""
+""".format(solver=settings_toml(table="solver"))
 CLI = "import sys; from reliability.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
@@ -111,7 +112,7 @@ def _stages(d: Path) -> dict:
     return json.loads(p.read_text())["stages"] if p.is_file() else {}
 
 
-def test_kill_9_during_generate_and_during_training_then_rerun(tmp_path):
+def test_kill_9_during_generate_and_during_training_then_rerun(tmp_path, inprocess_scheduler):
     d = tmp_path / "study"
     d.mkdir()
     study = d / "study.toml"
@@ -136,15 +137,16 @@ def test_kill_9_during_generate_and_during_training_then_rerun(tmp_path):
         assert "freight/train-surrogate" not in _stages(d)
         assert not (d / "vehicles" / "freight" / "model").exists()
         parts2 = _parts(d)
-        # 3. the rerun completes, computing nothing that was finished
-        log3 = tmp_path / "log3.txt"
-        proc = _start(study, log3)
-        assert proc.wait(timeout=900) == 0, log3.read_text()[-3000:]
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+    # 3. the rerun completes, computing nothing that was finished
+    from reliability.study.runner import run_study
+
+    res = run_study(study, scheduler=inprocess_scheduler, command="frog study run (test)")
+    assert res["passed"] and "freight/train-surrogate" in res["ran"]
     assert _parts(d) == parts2  # no case recomputed
     stages = _stages(d)
     assert {s["action"] for k, s in stages.items() if "/generate/" in k or "/design/" in k} == {"skipped"}

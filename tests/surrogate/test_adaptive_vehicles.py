@@ -26,29 +26,19 @@ import pytest
 from highfidelity.inputs import INPUT_NAMES, InputLaw
 from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
-from highfidelity.solver.runner import SolverSettings
 from highfidelity.vehicle.presets import preset_file, resolve_vehicle, vehicle_digest
 from reliability.cli import main
+
+from ..passages import SHORT, settings_toml
 
 # The whole module runs the solver and trains in rounds (minutes on two cores): the slow
 # tier (make test-slow) keeps it; tests/surrogate/test_adaptive.py keeps the adaptive
 # driver's stopping rules and its kill -9 resume in the default tier.
 pytestmark = pytest.mark.slow
 
-SHORT = SolverSettings(lead_start_m=-0.5, duration_s=0.045, history_length_m=2.0)
-SHORT_TOML = "[settings]\nlead_start_m = -0.5\nduration_s = 0.045\nhistory_length_m = 2.0\n"
 ROUNDS = ["--initial", "8", "--check-initial", "9", "--budget", "18", "--batch", "4", "--check", "2",
           "--candidates", "64", "--ensemble", "2", "--trials", "0", "--median-life-halfwidth", "0",
           "--check-error", "0"]
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address="127.0.0.1:0", silence_logs=50) as c:
-        yield c.scheduler_address
 
 
 def _cli(argv, capsys):
@@ -62,7 +52,7 @@ def _cli(argv, capsys):
 
 
 @pytest.fixture(scope="module")
-def adapted(tmp_path_factory, cluster):
+def adapted(tmp_path_factory, inprocess_scheduler):
     """``frog adapt`` of the vehicle file without the final model, then the same call
     through the library with it (a resume: no solver run): (dir, wagon file, law, result)."""
     from surrogate.adaptive import StopRules, adaptive_design
@@ -72,7 +62,7 @@ def adapted(tmp_path_factory, cluster):
     wagon = d / "wagon.toml"
     wagon.write_text(Path(preset_file("c70")).read_text().replace('name = "c70"', 'name = "heavy-c70"')
                      .replace("car_body_mass_kg = 86600.0", "car_body_mass_kg = 90000.0"))
-    (d / "short.toml").write_text(SHORT_TOML)
+    (d / "short.toml").write_text(settings_toml())
     out = d / "adapt"
     import contextlib
     import io
@@ -81,8 +71,8 @@ def adapted(tmp_path_factory, cluster):
     with contextlib.redirect_stdout(buf):
         rc = main(["adapt", "--vehicle", str(wagon), "--cov", "speed_kmh=0.05",
                    "--input-truncation-sigma", "3.5", "--out", str(out), *ROUNDS, "--scheduler",
-                   cluster, "--settings", str(d / "short.toml"), "--no-final", "--no-progress",
-                   "--json"])
+                   inprocess_scheduler, "--settings", str(d / "short.toml"), "--no-final",
+                   "--no-progress", "--json"])
     assert rc == 0, buf.getvalue()
     law = InputLaw.for_vehicle(resolve_vehicle(wagon), covs={"speed_kmh": 0.05}, truncation_sigma=3.5)
     js = json.loads(buf.getvalue())
@@ -90,7 +80,7 @@ def adapted(tmp_path_factory, cluster):
     assert js["vehicle_sha256"] == vehicle_digest(resolve_vehicle(wagon)) and js["model"] is None
     res = adaptive_design(wagon, out, law=law, initial=8, check_initial=9, budget=18, batch=4,
                           check=2, candidates=64, ensemble=2, trials=0, seed=0,
-                          stop=StopRules(None, None), scheduler=cluster, settings=SHORT,
+                          stop=StopRules(None, None), scheduler=inprocess_scheduler, settings=SHORT,
                           final_ensemble=2, distill_samples=512, config=TrainConfig())
     return d, wagon, law, res
 
@@ -157,7 +147,7 @@ def test_the_model_serves_life_and_is_refused_for_another_definition(adapted, ca
     assert not (d / "val-refused").exists()
 
 
-def test_the_model_validates_against_the_solver(adapted, cluster, tmp_path):
+def test_the_model_validates_against_the_solver(adapted, inprocess_scheduler, tmp_path):
     """``frog validate``'s library call on the adapted model (one spot check, the short
     passages it was trained on): its cases drawn from the model's input law."""
     from reliability.validate import Tolerances, validate
@@ -167,7 +157,7 @@ def test_the_model_validates_against_the_solver(adapted, cluster, tmp_path):
     v = resolve_vehicle(wagon)
     model = load_model(res.model_path, vehicle=v)
     out = validate("heavy-c70", definition=v, models={"heavy-c70": model}, spot_checks=1,
-                   scheduler=cluster, out=tmp_path / "val", settings=SHORT, figures=False,
+                   scheduler=inprocess_scheduler, out=tmp_path / "val", settings=SHORT, figures=False,
                    tolerances=Tolerances.from_dict({"stress_rel_error_p95": 1.0,
                                                     "stress_rel_error_max": 1.0,
                                                     "life_log10_error_max": 10.0}))

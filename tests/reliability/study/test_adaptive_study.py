@@ -28,6 +28,8 @@ from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
 from reliability.cli import main
 
+from ...passages import settings_toml
+
 # The whole module runs the solver and trains in rounds (minutes on two cores): the slow
 # tier (make test-slow) keeps it; tests/surrogate/test_adaptive.py keeps the adaptive
 # driver's stopping rules and its kill -9 resume in the default tier.
@@ -58,12 +60,7 @@ check_error = 0
 n = 4
 method = "lhs"
 seed = 6
-[solver]
-lead_start_m = -0.5
-duration_s = 0.045
-history_length_m = 2.0
-cycle_floor_mpa = 1.0
-[surrogate]
+{solver}[surrogate]
 trials = 0
 ensemble = 2
 max_epochs = 60
@@ -85,18 +82,9 @@ samples = 2000
 box_samples = 200
 sobol_samples = 16
 interval_samples = 200
-"""
+""".format(solver=settings_toml(table="solver", cycle_floor_mpa=1.0))
 STAGES = sorted(["freight/design/test", "freight/generate/test", "freight/adaptive/train",
                  "freight/train-surrogate", "freight/validate", "life", "report"])
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address="127.0.0.1:0", silence_logs=50) as c:
-        yield c.scheduler_address
 
 
 def _status(d, capsys) -> dict:
@@ -129,7 +117,7 @@ def _every_case_once(run: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory, cluster):
+def study(tmp_path_factory, inprocess_scheduler):
     """The study interrupted during round 1's training (after its solver runs), then run
     again to the end: (directory, the interrupted status, round 0's files before)."""
     import surrogate.rounds as rounds
@@ -150,13 +138,13 @@ def study(tmp_path_factory, cluster):
     rounds.fit_round = interrupted
     try:
         with pytest.raises(KeyboardInterrupt):
-            run_study(d / "study.toml", scheduler=cluster, command="frog study run (test 1)")
+            run_study(d / "study.toml", scheduler=inprocess_scheduler, command="frog study run (test 1)")
     finally:
         rounds.fit_round = real
     st = study_status(d)
     run = d / "vehicles" / "freight" / "adaptive" / "run"
     before = (_parts(run), (run / "rounds" / "000" / "model" / "weights.safetensors").stat().st_mtime_ns)
-    res = run_study(d / "study.toml", scheduler=cluster, command="frog study run (test 2)")
+    res = run_study(d / "study.toml", scheduler=inprocess_scheduler, command="frog study run (test 2)")
     return d, st, before, res
 
 
@@ -201,10 +189,11 @@ def test_the_rerun_completes_from_the_last_finished_step(study, capsys):
     assert not [p for p in d.rglob(".*") if p.is_dir()]
 
 
-def test_a_second_run_does_nothing(study, cluster, capsys):
+def test_a_second_run_does_nothing(study, inprocess_scheduler, capsys):
     d = study[0]
     capsys.readouterr()
-    assert main(["study", "run", str(d / "study.toml"), "--scheduler", cluster, "--json"]) == 0
+    assert main(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler,
+                 "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["ran"] == [] and {s["action"] for s in res["stages"].values()} == {"skipped"}
 
@@ -226,7 +215,7 @@ def test_life_and_compare_answer_from_the_adaptive_study(study, tmp_path, capsys
     assert cmp["levels"]["99"]["median_life_ratio"] == pytest.approx(1.0, rel=1e-12)
 
 
-def test_a_larger_budget_continues_the_design_in_place(study, cluster, capsys):
+def test_a_larger_budget_continues_the_design_in_place(study, inprocess_scheduler, capsys):
     """budget 16 → 19: the adaptive stage is stale, and its rerun adds one round to the
     two finished ones (their parts untouched), then everything after it reruns."""
     d = study[0]
@@ -238,7 +227,7 @@ def test_a_larger_budget_continues_the_design_in_place(study, cluster, capsys):
     assert st["vehicles"]["freight"]["generate"]["state"] == "done"
     from reliability.study.runner import run_study
 
-    res = run_study(d / "study.toml", scheduler=cluster, command="frog study run (test 3)")
+    res = run_study(d / "study.toml", scheduler=inprocess_scheduler, command="frog study run (test 3)")
     assert sorted(res["ran"]) == sorted(s for s in STAGES if "/test" not in s)
     after = _parts(run)
     assert all(after[k] == v for k, v in parts.items()) and len(after) == 19

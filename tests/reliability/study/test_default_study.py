@@ -69,15 +69,6 @@ def test_its_life_stage_gives_the_shipped_frog_life_answer():
         {v: m["weights_sha256"] for v, m in want["models"].items()}
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address="127.0.0.1:0", silence_logs=50) as c:
-        yield c.scheduler_address
-
-
 def _some_cases(vehicle: str, n: int) -> list[int]:
     df, _ = load_design(ROOT / "datasets" / vehicle / "train_design.parquet")
     rng = np.random.default_rng(20)
@@ -99,18 +90,20 @@ def _check(res) -> None:
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
-def test_a_rerun_of_a_shipped_case_reproduces_its_row(vehicle, tmp_path, cluster):
+def test_a_rerun_of_a_shipped_case_reproduces_its_row(vehicle, tmp_path, inprocess_scheduler):
     from reliability.study.reproduce import rerun_cases
 
-    _check(rerun_cases(DEFAULT, vehicle, "train", _some_cases(vehicle, 1), tmp_path, scheduler=cluster))
+    _check(rerun_cases(DEFAULT, vehicle, "train", _some_cases(vehicle, 1), tmp_path,
+                       scheduler=inprocess_scheduler))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("vehicle", VEHICLES)
-def test_a_rerun_of_8_shipped_cases_reproduces_their_rows(vehicle, tmp_path, cluster):
+def test_a_rerun_of_8_shipped_cases_reproduces_their_rows(vehicle, tmp_path, inprocess_scheduler):
     from reliability.study.reproduce import rerun_cases
 
-    res = rerun_cases(DEFAULT, vehicle, "train", _some_cases(vehicle, 8), tmp_path, scheduler=cluster)
+    res = rerun_cases(DEFAULT, vehicle, "train", _some_cases(vehicle, 8), tmp_path,
+                      scheduler=inprocess_scheduler)
     assert len(res["case_ids"]) == 8
     _check(res)
 

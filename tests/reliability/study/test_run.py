@@ -29,6 +29,8 @@ from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
 from reliability.cli import main
 
+from ...passages import settings_toml
+
 TINY = """\
 [study]
 name = "tiny"
@@ -47,12 +49,7 @@ spread = 1.5
 n = 4
 method = "lhs"
 seed = 6
-[solver]
-lead_start_m = -0.5
-duration_s = 0.045
-history_length_m = 2.0
-cycle_floor_mpa = 1.0
-[surrogate]
+{solver}[surrogate]
 trials = 1
 ensemble = 2
 max_epochs = 60
@@ -74,7 +71,7 @@ samples = 2000
 box_samples = 200
 sobol_samples = 16
 interval_samples = 500
-"""
+""".format(solver=settings_toml(table="solver", cycle_floor_mpa=1.0))
 VEHICLES = ("passenger", "freight")
 ALL_STAGES = sorted([f"{v}/{k}/{s}" for v in VEHICLES for k in ("design", "generate")
                      for s in ("train", "test")]
@@ -93,22 +90,13 @@ def _cli(argv, capsys) -> tuple[int, dict | str]:
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address="127.0.0.1:0", silence_logs=50) as c:
-        yield c.scheduler_address
-
-
-@pytest.fixture(scope="module")
-def first(tmp_path_factory, cluster):
+def first(tmp_path_factory, inprocess_scheduler):
     """The study after its first run (and a copy of it, the comparison's a)."""
     d = tmp_path_factory.mktemp("tiny")
     (d / "study.toml").write_text(TINY)
     from reliability.study.runner import run_study
 
-    res = run_study(d / "study.toml", scheduler=cluster, command="frog study run (test)")
+    res = run_study(d / "study.toml", scheduler=inprocess_scheduler, command="frog study run (test)")
     a = tmp_path_factory.mktemp("a") / "tiny"
     shutil.copytree(d, a)
     return d, a, res
@@ -161,11 +149,12 @@ def test_the_first_run_runs_every_stage_once(first, capsys):
     assert not [p for p in d.rglob(".*") if p.is_dir()]
 
 
-def test_a_second_run_does_nothing(first, cluster, capsys):
+def test_a_second_run_does_nothing(first, inprocess_scheduler, capsys):
     d, _a, _res = first
     model = d / "vehicles" / "freight" / "model" / "weights.safetensors"
     before = (model.stat().st_ino, model.stat().st_mtime_ns)
-    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", cluster, "--json"], capsys)
+    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
+                   capsys)
     assert rc == 0, res
     assert res["ran"] == [] and {s["action"] for s in res["stages"].values()} == {"skipped"}
     assert (model.stat().st_ino, model.stat().st_mtime_ns) == before
@@ -196,7 +185,7 @@ def test_report_study_is_the_studys_report(first, tmp_path, capsys):
     assert (out / "report.html").is_file()
 
 
-def test_a_changed_turnout_value_reruns_from_generate(first, cluster, capsys):
+def test_a_changed_turnout_value_reruns_from_generate(first, inprocess_scheduler, capsys):
     d, _a, _res = first
     (d / "study.toml").write_text(TINY.replace(
         "[vehicles]", "[turnout]\nplate_pad_vertical_stiffness_n_per_m = 45e6\n[vehicles]"))
@@ -204,7 +193,8 @@ def test_a_changed_turnout_value_reruns_from_generate(first, cluster, capsys):
     assert {k: s for k, s in states.items() if k.endswith("/design")} == {f"{v}/design": "done" for v in VEHICLES}
     assert all(s == "stale" for k, s in states.items() if not k.endswith("/design"))
     old = json.loads((d / "study.json").read_text())["stages"]
-    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", cluster, "--json"], capsys)
+    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
+                   capsys)
     assert rc == 0, res
     assert sorted(res["ran"]) == [s for s in ALL_STAGES if "/design/" not in s]
     new = json.loads((d / "study.json").read_text())["stages"]

@@ -67,7 +67,21 @@ def shims(tmp_path_factory) -> Path:
     return bin_dir
 
 
-@pytest.mark.parametrize("line, body", BLOCKS, ids=[f"README.md:{n}" for n, _ in BLOCKS])
+#: Blocks that take most of a minute (each command a fresh process that builds a vehicle's
+#: contact tables), whose command path a default-tier test runs in process: the slow tier
+#: runs them as written.  {first command of the block: that default-tier test}
+SLOW_BLOCKS = {
+    "frog geometry": "tests/highfidelity/test_contact_geometry.py::"
+                     "test_frog_geometry_command_is_the_library_answer",
+}
+
+
+def _block_param(line: int, body: str):
+    slow = [pytest.mark.slow] if any(body.startswith(c) for c in SLOW_BLOCKS) else []
+    return pytest.param(line, body, id=f"README.md:{line}", marks=slow)
+
+
+@pytest.mark.parametrize("line, body", [_block_param(n, b) for n, b in BLOCKS])
 def test_readme_example_runs(line, body, shims, tmp_path):
     env = {**os.environ, "PATH": f"{shims}{os.pathsep}{os.environ.get('PATH', '')}",
            "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "PYTHONWARNINGS": "default"}

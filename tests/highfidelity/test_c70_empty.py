@@ -12,9 +12,11 @@ from highfidelity.vehicle.presets import preset
 
 @pytest.fixture(scope="module")
 def solver():
-    from highfidelity.solver.runner import Solver
+    """This process's solver of the empty C70 (its contact tables shared with the other
+    tests of this process)."""
+    from highfidelity.runs.generate import cached_solver
 
-    return Solver("c70-empty")
+    return cached_solver("c70-empty")
 
 
 def test_static_wheel_loads_balance_the_empty_wagons_weight(solver):

@@ -6,6 +6,7 @@ al., Eng. Fail. Anal. 2024, 108169: the point rail starts to carry at 29–44 mm
 freight earlier), and the solver's own conservation: the static equilibrium carries the
 vehicle's weight.
 """
+import json
 import math
 from pathlib import Path
 
@@ -14,14 +15,89 @@ import pytest
 
 from highfidelity.contact.frog_geometry import frog_geometry
 from highfidelity.geometry.turnout import Turnout
+from highfidelity.runs.generate import cached_solver
+from highfidelity.solver.runner import SolverSettings
 
 DRAWING = Path(__file__).parents[2] / "highfidelity/data/point_rail.toml"
 
 
+def test_the_default_turnout_is_the_drawing():
+    """The default turnout's point rail is the drawing (the packaged file), so the tables
+    below (this process's solvers' tables of the default turnout) are the drawing's."""
+    from importlib import resources
+
+    assert Turnout.default().point_geometry_path is None
+    packaged = resources.files("highfidelity.data").joinpath("point_rail.toml").read_text()
+    assert packaged == DRAWING.read_text()
+
+
+#: The nominal passages of the kink tests end once the leading axle is past the kink's
+#: window (x = −4 m at t = 0, as a whole passage; 2.0 m at 0.18 s at the wagons' 120 km/h):
+#: the same run as the whole passage up to there — its forces in the window are the whole
+#: passage's to the bit (checked: the CRH2's peak 143.05 kN both) — at a third of its steps.
+KINK_RUN = SolverSettings(duration_s=0.18)
+VEHICLES = ("passenger", "freight", "c70-empty")
+
+
 @pytest.fixture(scope="module")
-def geometries():
-    t = Turnout(point_geometry_path=str(DRAWING))
-    return {v: frog_geometry(v, t) for v in ("passenger", "freight", "c70-empty")}
+def solvers():
+    """This process's solver of each vehicle for ``KINK_RUN`` (its contact tables are the
+    ones every solver of the default turnout in this process shares)."""
+    return {v: cached_solver(v, settings=KINK_RUN) for v in VEHICLES}
+
+
+@pytest.fixture(scope="module")
+def geometries(solvers):
+    """``frog_geometry`` of each vehicle on the default turnout, from those tables."""
+    return {v: frog_geometry(v, contact=solvers[v].contact) for v in VEHICLES}
+
+
+def _kink_window_force_n(solver, vehicle: str, xk: float) -> tuple[float, float]:
+    """(peak, static) frog-side normal force of the leading wheel over the window
+    ``xk − 0.3 < x < xk + 0.5`` of the nominal passage, N."""
+    from highfidelity.vehicle.case import Case
+
+    p = solver.run(Case.nominal(vehicle))
+    labels = [str(v) for v in p.contact_labels]
+    f = (p.normal_force_kn[:, labels.index("axle1-right-wing")]
+         + p.normal_force_kn[:, labels.index("axle1-right-point")]) * 1e3
+    x = p.axle_x_m[:, 0]
+    assert x.max() >= xk + 0.5  # the run covers the window
+    p0 = float(np.mean(p.meta["static_wheel_loads_kn"])) * 1e3
+    return float(f[(x > xk - 0.3) & (x < xk + 0.5)].max()), p0
+
+
+def test_frog_geometry_command_is_the_library_answer(geometries, solvers, tmp_path, capsys,
+                                                    monkeypatch):
+    """``frog geometry`` as the README runs it (text for the CRH2; ``--json --out`` for the
+    C70), in process: the JSON holds the library's numbers and names its figures, which it
+    wrote; the text names the transfer and the kink.  The command's contact tables are
+    this process's (the same ``build_contact_geometry`` as the command's own: the README
+    block, slow tier, builds them in fresh processes)."""
+    import highfidelity.contact.frog_geometry as fg
+    from reliability.cli import main
+
+    real = fg.frog_geometry
+
+    def with_these_tables(vehicle, turnout=None):
+        assert turnout in (None, Turnout.default())
+        return real(vehicle, turnout, contact=solvers[vehicle].contact)
+
+    monkeypatch.setattr(fg, "frog_geometry", with_these_tables)
+    assert main(["geometry", "--vehicle", "passenger"]) == 0
+    text = capsys.readouterr().out
+    p = geometries["passenger"]
+    assert f"transfer starts at x = {p['transfer_start_x_m']:.3f} m" in text
+    assert f"largest slope change {p['largest_slope_change_mrad']:.2f} mrad" in text
+    assert main(["geometry", "--vehicle", "freight", "--json", "--out", str(tmp_path / "g")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["format"].startswith("frog-fatigue/geometry/") and out["vehicle"] == "c70"
+    f = geometries["freight"]
+    for key in ("transfer_start_x_m", "transfer_start_top_width_mm", "largest_slope_change_mrad",
+                "largest_slope_change_x_m", "equivalent_conicity", "wheel_path_mm"):
+        assert out[key] == f[key], key
+    assert json.loads((tmp_path / "g" / "geometry.json").read_text()) == out
+    assert out["figures"] and all(Path(p).stat().st_size > 0 for p in out["figures"].values())
 
 
 #: Jenkins et al.'s (1974) equivalent track mass (kg) and damping (N·s/m).
@@ -136,8 +212,8 @@ def test_static_wheel_on_plain_track_has_hertz_approach():
     assert ch == pytest.approx(ref.c_hertz, rel=2e-3)
 
 
-@pytest.mark.parametrize("vehicle", ["passenger", pytest.param("freight", marks=pytest.mark.slow)])
-def test_frog_peak_is_jenkins_p2_of_the_rigid_path_kink(vehicle, geometries):
+@pytest.mark.parametrize("vehicle", ["passenger", "freight"])
+def test_frog_peak_is_jenkins_p2_of_the_rigid_path_kink(vehicle, geometries, solvers):
     """The nominal passage's peak frog-side wheel load is the P2 force of the rigid wheel
     path's largest slope change (the independent reference: Jenkins et al.'s 1974 formula,
     as in :func:`test_dip_gives_jenkins_p2_force`, with 2α = the kink that
@@ -146,50 +222,39 @@ def test_frog_peak_is_jenkins_p2_of_the_rigid_path_kink(vehicle, geometries):
     half the wheelset, Mt = 245 kg, Ct = 55.4 kN·s/m), within ±15 %.  This is the evidence
     that the passenger's 2.4 × static is the drawing geometry's kink (6.2 mrad at 55.6 m/s)
     and not a contact artefact.  (Measured, solver 0.3.0: passenger 160.5 kN against
-    168.2 kN, freight 148.8 against 163.0.)"""
-    from highfidelity.solver.runner import simulate
+    168.2 kN, freight 148.8 against 163.0.)  The passage is ``KINK_RUN``: the whole
+    passage's start, to past the window."""
     from highfidelity.track.assembly import build_track
     from highfidelity.track.model import static_solve
-    from highfidelity.vehicle.case import Case
     from highfidelity.vehicle.model import vehicle_by_name
 
     g = geometries[vehicle]
     two_alpha = g["largest_slope_change_mrad"] * 1e-3
     xk = g["largest_slope_change_x_m"]
     assert 0.7 < xk < 1.3  # the kink is the transfer, not an artefact elsewhere
-    p = simulate(Case.nominal(vehicle))
-    labels = [str(v) for v in p.contact_labels]
-    f = (p.normal_force_kn[:, labels.index("axle1-right-wing")]
-         + p.normal_force_kn[:, labels.index("axle1-right-point")]) * 1e3
-    x = p.axle_x_m[:, 0]
-    peak = float(f[(x > xk - 0.3) & (x < xk + 0.5)].max())
+    peak, p0 = _kink_window_force_n(solvers[vehicle], vehicle, xk)
     track = build_track(Turnout.default())
     rail = track.rail("point")
     k = int(np.argmin(np.abs(rail.node_x_m - xk)))
     kt = 100e3 / static_solve(track, [("point", float(rail.node_x_m[k]), 100e3)])[rail.dof_w[k]]
     veh = vehicle_by_name(vehicle)
-    p0 = float(np.mean(p.meta["static_wheel_loads_kn"])) * 1e3
     p2 = _jenkins_p2_n(p0, two_alpha, veh.nominal_speed_m_per_s, kt, veh.wheelset_mass_kg / 2)
     assert peak == pytest.approx(p2, rel=0.15)
 
 
-def _kink_increment_n(vehicle: str, g) -> tuple[float, float]:
-    """(peak − static, static) of the leading frog-side wheel over the kink of the rigid
-    path (the window of the Jenkins test above), N."""
-    from highfidelity.solver.runner import simulate
-    from highfidelity.vehicle.case import Case
+@pytest.mark.slow  # three whole passages
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_the_kink_run_is_the_whole_passage_over_the_window(vehicle, geometries, solvers):
+    """``KINK_RUN`` gives the whole passage's peak and static load over the kink's window,
+    to the bit (the reference: the whole nominal passage, default settings)."""
+    from highfidelity.solver.runner import Solver
 
-    xk = g["largest_slope_change_x_m"]
-    p = simulate(Case.nominal(vehicle))
-    labels = [str(v) for v in p.contact_labels]
-    f = (p.normal_force_kn[:, labels.index("axle1-right-wing")]
-         + p.normal_force_kn[:, labels.index("axle1-right-point")]) * 1e3
-    x = p.axle_x_m[:, 0]
-    p0 = float(np.mean(p.meta["static_wheel_loads_kn"])) * 1e3
-    return float(f[(x > xk - 0.3) & (x < xk + 0.5)].max()) - p0, p0
+    xk = geometries[vehicle]["largest_slope_change_x_m"]
+    whole = _kink_window_force_n(Solver(vehicle), vehicle, xk)
+    assert _kink_window_force_n(solvers[vehicle], vehicle, xk) == whole
 
 
-def test_empty_wagons_kink_increment_is_the_loaded_ones(geometries):
+def test_empty_wagons_kink_increment_is_the_loaded_ones(geometries, solvers):
     """The empty C70 (issue 20) keeps the loaded one's wheelsets, LM wheel, speed and so
     the same kink of the rigid wheel path.  Reference: in Jenkins et al.'s (1974) linear
     P2 model the dynamic increment P2 − P0 does not depend on the static load P0 (the
@@ -202,7 +267,9 @@ def test_empty_wagons_kink_increment_is_the_loaded_ones(geometries):
     with no parameter tuned."""
     assert geometries["c70-empty"]["largest_slope_change_mrad"] == pytest.approx(
         geometries["freight"]["largest_slope_change_mrad"], rel=1e-9)
-    d_empty, p0_empty = _kink_increment_n("c70-empty", geometries["c70-empty"])
-    d_loaded, p0_loaded = _kink_increment_n("freight", geometries["freight"])
+    peak_empty, p0_empty = _kink_window_force_n(solvers["c70-empty"], "c70-empty",
+                                                 geometries["c70-empty"]["largest_slope_change_x_m"])
+    peak_loaded, p0_loaded = _kink_window_force_n(solvers["freight"], "freight",
+                                                  geometries["freight"]["largest_slope_change_x_m"])
     assert p0_empty < 0.3 * p0_loaded
-    assert d_empty == pytest.approx(d_loaded, rel=0.10)
+    assert peak_empty - p0_empty == pytest.approx(peak_loaded - p0_loaded, rel=0.10)

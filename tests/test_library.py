@@ -18,6 +18,7 @@ from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
 from reliability.cli import main as frog
 from tests.jsoncheck import assert_one_key_per_number, duplicated_values
+from tests.passages import settings_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -347,8 +348,7 @@ def test_generate_prints_its_result_and_no_info_lines(tmp_path):
     from highfidelity.runs.design import make_design, save_design
 
     save_design(make_design("freight", 2, method="lhs", seed=4), tmp_path / "d.parquet")
-    (tmp_path / "short.toml").write_text(
-        "[settings]\nlead_start_m = -1.0\ntrail_end_m = 0.0\nhistory_length_m = 1.0\n")
+    (tmp_path / "short.toml").write_text(settings_toml())
     env = _subprocess_env()
     env.pop("DASK_LOGGING__DISTRIBUTED", None)
     r = subprocess.run([sys.executable, "-m", "reliability.cli", "generate", "--design", "d.parquet",

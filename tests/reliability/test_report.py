@@ -6,8 +6,8 @@ Fixtures (fast and independent of the shipped data):
   one tanh hidden layer with seeded random weights and a least-squares output layer per
   member (a random-feature network in the real model format, saved and loaded through
   :mod:`surrogate.model_io`);
-* the nominal passages from the real solver with a shortened run (the leading axle starts
-  1 m before the point-rail tip, the run ends when the trailing axle reaches it);
+* the nominal passages from the real solver with a shortened run (``tests.passages.SHORT``:
+  45 ms from 0.5 m before the point-rail tip);
 * a validation document from :func:`reliability.validate.compare` of those surrogates
   against the analytic field at spot-check cases (the field plays the solver).
 
@@ -29,15 +29,15 @@ import pytest
 
 from highfidelity.runs.dataset import load_dataset, write_dataset
 from highfidelity.inputs import INPUT_NAMES
-from highfidelity.solver.runner import SolverSettings
 from reliability.distributions import InputDistribution
 from reliability.life import life_query
 from reliability.report import REPORT_TARGET_YEARS, build_report, resolve_pointer
 from reliability.validate import compare, spot_check_cases, summarize
 
+from ..passages import SHORT
+
 SECTIONS = np.round(np.arange(0.0, 6.0 + 1e-9, 0.15), 6)  # the solver's history sections
 X_CRIT = {"passenger": 0.75, "freight": 0.45}
-SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0)
 FAST = dict(samples=2000, interval_samples=1000, box_samples=400, sobol_samples=128)
 
 

@@ -1,8 +1,8 @@
 """`frog validate`: spot checks of the surrogate against the full solver.
 
 The solver results are computed once per module (3 freight spot checks at the production
-settings, on a local Dask cluster of one process, through the same run machinery as
-``frog generate``).  The references:
+settings, on an in-process Dask cluster of one worker thread, through the same run
+machinery as ``frog generate``).  The references:
 
 * a *perfect predictor* (the solver's own answers, looked up) must give zero error, full
   coverage and pass;
@@ -55,10 +55,11 @@ class Lookup:
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, inprocess_scheduler):
+    """The spot checks' solver runs, on this process's solver (an in-process cluster)."""
     out = tmp_path_factory.mktemp("validate")
     cases = spot_check_cases("freight", N_SPOT, seed=SEED)
-    ds, summary = run_spot_checks("freight", cases, out / "runs", workers=1)
+    ds, summary = run_spot_checks("freight", cases, out / "runs", scheduler=inprocess_scheduler)
     assert summary is not None and summary["n_ok"] == N_SPOT
     return out, cases, ds
 

@@ -29,6 +29,7 @@ def trained_dir(synthetic_data, tmp_path_factory):
     db = out.parent / "study.db"
     rc = cli.main(["--data", str(train.path), "--test", str(test.path), "--out", str(out),
                    "--trials", "2", "--ensemble", "2", "--max-epochs", "60",
+                   "--distill-samples", "1024",  # the default 16384 is most of the time
                    "--storage", f"sqlite:///{db}", "--json", "--no-learning-curve"])
     assert rc == 0
     assert db.is_file()

@@ -19,11 +19,11 @@ from highfidelity.digest import with_digest
 from highfidelity.runs.generate import run_case
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.params import ParameterError
-from highfidelity.solver.runner import SolverSettings
 from highfidelity.geometry.turnout import Turnout
 from highfidelity.vehicle.model import vehicle_by_name
 
-SHORT = SolverSettings(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
+from ..passages import SHORT
+
 ROW_KEYS = ("case_id", *INPUT_NAMES, "peak_stress_mpa", "min_stress_mpa", "cycles_ranges_mpa",
             "cycles_means_mpa", "cycles_counts", *DIAGNOSTIC_COLUMNS, "wall_s")
 

@@ -68,12 +68,25 @@ def shims(tmp_path_factory) -> Path:
 
 
 #: Blocks that take most of a minute (each command a fresh process that builds a vehicle's
-#: contact tables), whose command path a default-tier test runs in process: the slow tier
-#: runs them as written.  {first command of the block: that default-tier test}
+#: contact tables, or draws 10 million samples), whose command paths default-tier tests
+#: run in process, cheaply: the slow tier runs them as written.
+#: {first command of the block: those default-tier tests}
 SLOW_BLOCKS = {
-    "frog geometry": "tests/highfidelity/test_contact_geometry.py::"
-                     "test_frog_geometry_command_is_the_library_answer",
+    "frog geometry": ("tests/highfidelity/test_contact_geometry.py::"
+                      "test_frog_geometry_command_is_the_library_answer",),
+    "frog life": ("tests/test_library.py::test_command_json_has_a_format_and_each_number_once",
+                  "tests/reliability/test_failure_probability.py::test_frog_life_pf_method_json",
+                  "tests/test_robustness_life.py::test_frog_life_reports_out_of_range_samples"),
 }
+
+
+def test_slow_blocks_have_their_default_tier_tests():
+    """Each slow-tier block is a README block, and the tests named for its commands exist."""
+    for command, tests in SLOW_BLOCKS.items():
+        assert any(body.startswith(command) for _, body in BLOCKS), command
+        for node in tests:
+            path, name = node.split("::")
+            assert re.search(rf"^def {name}\(", (ROOT / path).read_text(), re.M), node
 
 
 def _block_param(line: int, body: str):

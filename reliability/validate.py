@@ -87,6 +87,15 @@ __all__ = [
 ]
 
 
+def _relative_to(path: str | Path, base: Path) -> str:
+    """``path`` relative to ``base`` (POSIX separators) where it lies inside it, else as
+    given: validation.json names its figures and runs relative to its own directory."""
+    try:
+        return Path(path).resolve().relative_to(Path(base).resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def _vehicles(vehicle: str) -> tuple[str, ...]:
     """The labels validated: ``both`` (or ``mix``) the two shipped vehicles (``passenger``,
     ``freight``), else the one vehicle given (a preset or alias as given, a file by its
@@ -264,7 +273,9 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
         Top level: ``spot_checks`` (cases compared, all vehicles), ``stress_rel_error_p95``,
         ``stress_rel_error_max``, ``life_log10_error_max`` (the worst vehicle's),
         ``coverage`` (over all cases), ``passed`` (every vehicle passed); per vehicle the
-        full :func:`compare` result; the tolerances, definitions and settings.
+        full :func:`compare` result (its ``runs_dir`` relative to ``out``); the tolerances,
+        definitions and settings; ``figures`` (names relative to ``out``) and
+        ``validation_file`` (the path written).
     """
     from highfidelity.solver.runner import SolverSettings
 
@@ -298,7 +309,9 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
             run_summaries[v] = summ
             res = compare(models[v], ds, labels=cases[v].attrs["labels"], z=cases[v].attrs["z"],
                           tolerances=tol, life_settings=st)
-            res["runs_dir"] = str(ds.path)
+            # relative to the validation file's directory: the file stays true when the
+            # directory is moved or renamed (a study writes it in validate.partial/)
+            res["runs_dir"] = _relative_to(ds.path, out)
             res["dataset_sha256"] = ds.checksum
             res["solver_wall_s"] = (None if summ is None else summ.get("timing"))
             res["model"] = model_info(models[v], dirs.get(v))
@@ -307,10 +320,10 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
     figs: dict[str, str] = {}
     if figures:
         for v, r in results.items():
-            figs[f"parity-{v}"] = str(plot_parity(r, out / f"parity-{v}.png",
-                                                  f"{v}: surrogate vs solver, {r['spot_checks']} spot checks"))
-            figs[f"errors-{v}"] = str(plot_errors_along_rail(r, out / f"errors-{v}.png",
-                                                             f"{v}: spot-check error along the point rail"))
+            figs[f"parity-{v}"] = _relative_to(plot_parity(
+                r, out / f"parity-{v}.png", f"{v}: surrogate vs solver, {r['spot_checks']} spot checks"), out)
+            figs[f"errors-{v}"] = _relative_to(plot_errors_along_rail(
+                r, out / f"errors-{v}.png", f"{v}: spot-check error along the point rail"), out)
     summary = summarize(results, tolerances=tol, life_settings=st, seed=seed,
                         spot_checks_per_vehicle=spot_checks, settings=settings)
     summary["turnout"] = None if turnout is None else turnout.to_dict()

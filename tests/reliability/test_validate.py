@@ -191,6 +191,24 @@ def test_validate_writes_validation_json_and_reuses_the_runs(runs):
     assert good["passed"] and good["coverage"] == 1.0
 
 
+def test_validation_json_names_its_files_relative_to_its_directory(runs, tmp_path):
+    """The figures and the runs directory in validation.json are relative to the file's own
+    directory, so they still resolve after the directory is moved (a study writes it in
+    ``validate.partial/`` and renames it to ``validate/``)."""
+    import shutil
+
+    out, _, ds = runs
+    validate("freight", models={"freight": Lookup(ds)}, spot_checks=N_SPOT, seed=SEED, out=out)
+    moved = tmp_path / "moved"
+    shutil.copytree(out, moved)
+    doc = json.loads((moved / "validation.json").read_text())
+    assert set(doc["figures"]) == {"parity-freight", "errors-freight"}
+    for rel in doc["figures"].values():
+        assert not rel.startswith("/") and (moved / rel).read_bytes()[:4] == b"\x89PNG"
+    runs_dir = doc["vehicles"]["freight"]["runs_dir"]
+    assert not runs_dir.startswith("/") and (moved / runs_dir / "manifest.json").is_file()
+
+
 def test_invalid_options_are_one_line_errors(runs, capsys):
     out, _, _ = runs
     rc, cap = _cli(["--vehicle", "tram", "--out", str(out)], capsys)

@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from highfidelity.cli import Parser, add_solver_run_args, integer, print_json
+from highfidelity.cli import Parser, add_solver_run_args, command_line, integer, print_json
 from highfidelity.params import ParameterError
 
 from .prediction import predict_summary, stress_table
@@ -365,8 +365,6 @@ def _cmd_adapt(args) -> int:
 
 
 def _run_adapt(args, vehicle, law, stop, progress, bars):
-    import shlex
-
     from highfidelity.geometry.turnout import load_turnout
     from highfidelity.runs.generate import load_settings
 
@@ -380,7 +378,7 @@ def _run_adapt(args, vehicle, law, stop, progress, bars):
         test=args.test, scheduler=args.scheduler, workers=args.workers,
         settings=load_settings(args.settings), turnout=load_turnout(args.turnout),
         cycle_floor_mpa=args.cycle_floor_mpa, progress=progress, bars=bars,
-        command="frog " + shlex.join(sys.argv[1:]))
+        command=command_line("frog adapt"))
 
 
 # ------------------------------------------------------------------ wiring --

@@ -6,12 +6,10 @@ Command layer: imports the library and :mod:`.program`.
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 
 from ..geometry.turnout import load_turnout
 from ..runs.generate import load_settings, run_design
-from .program import add_solver_run_args, json_format, print_json, quiet_dask, show_progress
+from .program import add_solver_run_args, command_line, json_format, print_json, quiet_dask, show_progress
 
 __all__ = ["register"]
 
@@ -21,8 +19,7 @@ def _cmd_generate(args) -> int:
     settings = load_settings(args.settings)
     turnout = load_turnout(args.turnout)
     progress = show_progress(args) and not args.no_progress
-    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
-        else shlex.join(sys.argv)
+    command = command_line()
     summary = run_design(args.design, args.out, scheduler=args.scheduler, workers=args.workers,
                          settings=settings, turnout=turnout, progress=progress,
                          retry_failed=args.retry_failed, cycle_floor_mpa=args.cycle_floor_mpa,

@@ -19,7 +19,7 @@ __all__ = ["Parser", "PACKAGES", "DISTRIBUTION", "foreign_package", "QUIET_LOGGE
            "add_common_options", "json_format", "print_json", "parse_sets", "add_vehicle_args",
            "add_vehicle_arg", "VEHICLE_HELP", "parse_model_args", "cli_vehicle",
            "add_turnout_arg", "add_contact_model_arg", "integer", "version_text",
-           "add_version_option", "add_model_dir_arg", "KERNEL_MODULES",
+           "add_version_option", "add_model_dir_arg", "KERNEL_MODULES", "command_line",
            "uncached_kernel_modules", "announce_compilation"]
 
 
@@ -372,6 +372,21 @@ def add_common_options(parser: argparse.ArgumentParser, *, on_subcommand: bool =
     if "--quiet" not in have:
         parser.add_argument("-q", "--quiet", action="store_true", default=default,
                             help="no progress bars or progress lines on stderr")
+
+
+def command_line(fallback: str | None = None) -> str:
+    """The command line an artifact records: ``frog …`` as typed, also where the program
+    was started as ``python -m reliability.cli …`` (whose ``sys.argv[0]`` is the module's
+    file, a path of the machine that ran it); else (``main([...])`` called from Python,
+    ``sys.argv`` not the command's) ``fallback``, or ``sys.argv`` as it is."""
+    import shlex
+
+    argv = sys.argv
+    if argv:
+        head = argv[0].replace("\\", "/")
+        if head.endswith("frog") or head.endswith("reliability/cli/__main__.py"):
+            return "frog " + shlex.join(argv[1:])
+    return fallback if fallback is not None else shlex.join(argv)
 
 
 def json_format(command: str) -> str:

@@ -6,10 +6,9 @@ Command layer: imports the library and :mod:`highfidelity.cli`.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from highfidelity.cli import add_model_dir_arg, announce_compilation, integer, print_json, progress_bar
+from highfidelity.cli import add_model_dir_arg, announce_compilation, command_line, integer, print_json, progress_bar
 
 from ..report import (DEFAULT_OUT, DEFAULT_SAMPLES, DEFAULT_VALIDATION, REPORT_TARGET_YEARS,
                       build_report)
@@ -18,10 +17,7 @@ __all__ = ["register"]
 
 
 def _cmd_report(args) -> int:
-    import shlex
-
-    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
-        else "frog report"
+    command = command_line("frog report")
     from highfidelity.cli import parse_model_args
     from highfidelity.params import ParameterError
 

@@ -5,11 +5,10 @@ Command layer: imports the library and :mod:`highfidelity.cli`.
 """
 from __future__ import annotations
 
-import shlex
 import sys
 from pathlib import Path
 
-from highfidelity.cli import (Parser, add_common_options, integer, print_json, progress_bar,
+from highfidelity.cli import (Parser, add_common_options, command_line, integer, print_json, progress_bar,
                               show_progress)
 
 __all__ = ["register"]
@@ -32,8 +31,7 @@ def _cmd_run(args) -> int:
         import optuna
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-    command = "frog " + shlex.join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("frog") \
-        else f"frog study run {args.study}"
+    command = command_line(f"frog study run {args.study}")
     try:
         res = run_study(args.study, args.out, scheduler=args.scheduler, workers=args.workers,
                         progress=show_progress(args),

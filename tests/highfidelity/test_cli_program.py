@@ -278,3 +278,28 @@ def test_frog_life_says_it_compiles_on_its_first_run_only(tmp_path):
     assert first.returncode == 0 and second.returncode == 0, first.stderr[-2000:]
     assert first.stderr.count("compiling kernels once") == 1, first.stderr
     assert "compiling" not in second.stderr, second.stderr
+
+
+@pytest.mark.parametrize("argv0", ["/home/u/.venv/bin/frog", "frog",
+                                   "/work/x/reliability/cli/__main__.py"])
+def test_command_line_records_frog_as_typed(monkeypatch, argv0):
+    """An artifact records ``frog …`` whether the program ran as the installed script or as
+    ``python -m reliability.cli`` (whose argv[0] is a machine's path); arguments are quoted
+    as a shell reads them back (shlex)."""
+    import shlex
+
+    from highfidelity.cli.program import command_line
+
+    monkeypatch.setattr(sys, "argv", [argv0, "generate", "--out", "a b"])
+    assert command_line() == "frog generate --out 'a b'"
+    assert shlex.split(command_line())[1:] == ["generate", "--out", "a b"]
+
+
+def test_command_line_from_python_uses_the_fallback(monkeypatch):
+    """Called as ``main([...])`` from Python (sys.argv is another program's), the caller's
+    fallback is recorded, or sys.argv as it is."""
+    from highfidelity.cli.program import command_line
+
+    monkeypatch.setattr(sys, "argv", ["/usr/bin/pytest", "-q"])
+    assert command_line("frog report") == "frog report"
+    assert command_line() == "/usr/bin/pytest -q"

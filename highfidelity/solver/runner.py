@@ -362,7 +362,8 @@ def _longest_flight_ms(out: Outputs, cont, record_dt: float) -> float:
 
 #: Contact tables built in this process, by (turnout, vehicle, contact model): solvers of
 #: the same turnout and vehicle with other numerical settings (the reference and the
-#: fast configuration) share them instead of rebuilding them (≈ 5.5 s each).
+#: fast configuration) share them instead of rebuilding them (≈ 17 s each on the project's
+#: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0).
 _CONTACT_TABLES: dict = {}
 
 

@@ -108,18 +108,23 @@ def test_a_rerun_of_8_shipped_cases_reproduces_their_rows(vehicle, tmp_path, inp
     _check(res)
 
 
-def test_the_other_example_studies_reuse_what_applies_to_them():
-    """fleet-empty-return: the CRH2 and the loaded C70 are the shipped definitions (under
-    other labels), so their designs, datasets and models are the shipped ones; only the
-    empty C70 is to run.  elastic-baseplate: the same designs, but another turnout, so
-    none of the shipped solver runs applies."""
+def test_the_other_example_studies_are_run_and_reuse_what_applies_to_them():
+    """Both are run on this solver (every stage done, none stale: a solver change that
+    orphans them fails here — rerun them with ``frog study run``).  fleet-empty-return:
+    the CRH2 and the loaded C70 are the shipped definitions (under other labels), so their
+    designs, datasets and models are the shipped ones; the empty C70's stages are the
+    study's own.  elastic-baseplate: the same designs, but another turnout, so none of the
+    shipped solver runs applies: its datasets and models are its own."""
     fleet = study_status(ROOT / "examples" / "studies" / "fleet-empty-return")
+    assert fleet["stages"] == {"done": 20, "stale": 0, "missing": 0}, fleet["stages"]
     for v in ("crh2", "c70"):
         for stage in ("design", "generate", "train-surrogate"):
             assert fleet["vehicles"][v][stage]["state"] == "done", (v, stage)
             assert fleet["vehicles"][v][stage]["reused"]
-    assert {s["state"] for s in fleet["vehicles"]["c70-empty"].values()} == {"missing"}
+    assert not any(s["reused"] for s in fleet["vehicles"]["c70-empty"].values())
     elastic = study_status(ROOT / "examples" / "studies" / "elastic-baseplate")
+    assert elastic["stages"]["stale"] == 0 and elastic["stages"]["missing"] == 0, elastic["stages"]
     for v in VEHICLES:
-        assert elastic["vehicles"][v]["design"]["state"] == "done"
-        assert elastic["vehicles"][v]["generate"]["state"] == "missing"
+        assert elastic["vehicles"][v]["design"]["reused"]
+        for stage in ("generate", "train-surrogate"):
+            assert elastic["vehicles"][v][stage]["state"] == "done" and not elastic["vehicles"][v][stage]["reused"]

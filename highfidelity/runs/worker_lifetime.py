@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import logging
 import os
 import signal
 import sys
@@ -29,7 +30,7 @@ import time
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-__all__ = ["DieWithDriver", "kill_with_parent", "watch_parent"]
+__all__ = ["DieWithDriver", "ShutdownHeartbeatFilter", "kill_with_parent", "watch_parent"]
 
 #: Exit status of a worker that saw its driver vanish.
 EXIT_DRIVER_GONE = 70
@@ -74,6 +75,35 @@ def kill_with_parent(parent_pid: int) -> bool:
     return True
 
 
+class ShutdownHeartbeatFilter(logging.Filter):
+    """Drops distributed's "Failed to communicate with scheduler during heartbeat." record
+    (an ERROR with a traceback) on a local cluster's worker.
+
+    A local cluster's scheduler lives in the driver: when a worker cannot reach it, the
+    driver is closing its cluster (a heartbeat that fires between the scheduler closing its
+    comms and the nanny ending the worker — seen on a loaded machine after a ``frog
+    generate`` that had finished every case) or is dead (the worker then dies with it, see
+    :class:`DieWithDriver`).  Either way what happened to the cases is in the command's
+    answer; a traceback after it would tell a user their run failed when it did not.
+    Installed only on workers whose parent is the driver; every other record passes."""
+
+    MESSAGE = "Failed to communicate with scheduler during heartbeat"
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith(self.MESSAGE)
+
+
+def quiet_shutdown_heartbeat(parent_pid: int) -> bool:
+    """Install :class:`ShutdownHeartbeatFilter` on ``distributed.worker``; True if installed.
+    Does nothing when ``parent_pid`` is not this process's parent."""
+    if os.getppid() != int(parent_pid):
+        return False
+    lg = logging.getLogger("distributed.worker")
+    if not any(isinstance(f, ShutdownHeartbeatFilter) for f in lg.filters):
+        lg.addFilter(ShutdownHeartbeatFilter())
+    return True
+
+
 class DieWithDriver(WorkerPlugin):
     """Dask worker plugin: a local worker process dies with the driver that started it.
 
@@ -91,6 +121,7 @@ class DieWithDriver(WorkerPlugin):
     def setup(self, worker=None):
         kill_with_parent(self.driver_pid)
         watch_parent(self.driver_pid, self.poll_s)  # also where prctl is not available
+        quiet_shutdown_heartbeat(self.driver_pid)
 
     def teardown(self, worker=None):
         pass

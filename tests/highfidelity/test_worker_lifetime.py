@@ -82,3 +82,35 @@ def test_watch_parent_leaves_processes_it_did_not_start_alone():
     """On a process whose parent is not the given driver (a worker of an existing
     cluster) the watch does not start."""
     assert watch_parent(os.getppid() + 1_000_000) is None
+
+
+def _worker_filters_shutdown_heartbeat() -> bool:
+    import logging
+
+    from highfidelity.runs.worker_lifetime import ShutdownHeartbeatFilter
+
+    return any(isinstance(f, ShutdownHeartbeatFilter) for f in logging.getLogger("distributed.worker").filters)
+
+
+def test_a_local_worker_drops_the_heartbeat_error_of_a_closing_cluster_only():
+    """CI once printed distributed's "Failed to communicate with scheduler during
+    heartbeat." traceback after a ``frog generate`` that had finished every case (the
+    scheduler, in the driver, closed before the nanny ended a worker on a loaded machine).
+    Every worker of the cluster ``frog generate`` opens carries the filter; the filter
+    drops that one record and passes every other (also other errors of the same logger)."""
+    import logging
+
+    from highfidelity.runs.generate import open_client
+    from highfidelity.runs.worker_lifetime import ShutdownHeartbeatFilter, quiet_shutdown_heartbeat
+
+    with open_client(None, 1) as (client, k, desc):
+        assert list(client.run(_worker_filters_shutdown_heartbeat).values()) == [True]
+    f = ShutdownHeartbeatFilter()
+
+    def rec(msg):
+        return logging.LogRecord("distributed.worker", logging.ERROR, __file__, 1, msg, None, None)
+
+    assert not f.filter(rec("Failed to communicate with scheduler during heartbeat."))
+    assert f.filter(rec("Compute Failed"))
+    assert f.filter(rec("Scheduler was unaware of this worker; shutting down."))
+    assert not quiet_shutdown_heartbeat(os.getppid() + 1_000_000)  # not a local worker: untouched

@@ -1,5 +1,31 @@
 """Fixtures shared by test modules of several packages."""
+import os
+import shutil
+import tempfile
+
 import pytest
+
+_CACHE_DIR = None
+
+
+def pytest_configure(config):
+    """The suite's own contact-table cache (highfidelity/solver/table_cache.py): a fresh
+    directory per session, inherited by every subprocess the tests start, so the suite
+    never reads or writes the user's ~/.cache and builds the tables of a vehicle and
+    turnout once per session instead of once per fresh process.  A directory the caller
+    set (``FROG_CACHE_DIR``, ``off`` included) is kept."""
+    global _CACHE_DIR
+    if "FROG_CACHE_DIR" not in os.environ:
+        _CACHE_DIR = tempfile.mkdtemp(prefix="frog-test-cache-")
+        os.environ["FROG_CACHE_DIR"] = _CACHE_DIR
+    from highfidelity.solver import table_cache
+
+    table_cache.enable()  # what this process builds, the subprocesses load
+
+
+def pytest_unconfigure(config):
+    if _CACHE_DIR is not None:
+        shutil.rmtree(_CACHE_DIR, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")

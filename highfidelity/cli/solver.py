@@ -139,6 +139,9 @@ def _cmd_simulate(args) -> int:
     make = SolverSettings.reference if args.reference else SolverSettings
     settings = make(contact_model=args.contact_model)
     announce_compilation(args, "simulate")
+    from ..solver import table_cache
+
+    table_cache.enable()  # a fresh process loads its contact tables from disk
     t0 = time.perf_counter()
     try:
         passage = simulate(case, turnout, settings, vehicle=vehicle)
@@ -185,7 +188,11 @@ def _cmd_geometry(args) -> int:
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{_dir_name(args.vehicle, vehicle)}"
     from ..vehicle.presets import vehicle_identity
 
-    result = {"format": json_format("geometry"), **frog_geometry(args.vehicle, turnout),
+    from ..solver.table_cache import contact_tables
+
+    # the tables from the disk cache (a solver's, the same build) where a run made them
+    contact = contact_tables(turnout, vehicle)
+    result = {"format": json_format("geometry"), **frog_geometry(vehicle, turnout, contact=contact),
               **vehicle_identity(vehicle)}
     out_dir.mkdir(parents=True, exist_ok=True)
     from ..plots import plot_geometry

@@ -363,7 +363,11 @@ def _longest_flight_ms(out: Outputs, cont, record_dt: float) -> float:
 #: Contact tables built in this process, by (turnout, vehicle, contact model): solvers of
 #: the same turnout and vehicle with other numerical settings (the reference and the
 #: fast configuration) share them instead of rebuilding them (≈ 17 s each on the project's
-#: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0).
+#: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0).  The entry points (the Python API,
+#: ``frog simulate`` and ``frog geometry``, the run machinery's workers) put
+#: :class:`.table_cache.DiskTables` in its place (:func:`.table_cache.enable`), which also
+#: keeps the tables on disk for the next process: the lookups below (``in``, ``[…] =``)
+#: are the ones it serves.
 _CONTACT_TABLES: dict = {}
 
 

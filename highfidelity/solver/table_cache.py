@@ -1,0 +1,244 @@
+"""The contact tables on disk: a solver built in a fresh process loads its wheel–rail
+contact tables instead of building them again.
+
+Building the tables of one vehicle on one turnout (:func:`highfidelity.contact.tables.
+build_contact_geometry`: the real wheel profile against every rail's head at every x and
+lateral offset) takes ≈ 17 s on the project's 2-core machine, against ≈ 1 s for the
+passage itself; every fresh process paid it — ``frog simulate``, each Dask worker of
+``frog generate`` / ``validate`` / ``adapt`` / ``study run``.  The solver keeps the tables
+it built in a per-process memo (``highfidelity.solver.runner._CONTACT_TABLES``, keyed by
+turnout, vehicle and contact model); :func:`enable` puts :class:`DiskTables` in its place,
+which also looks on disk before a build and writes what was built.
+
+**What an entry is keyed by** (:func:`entry_key`): the turnout's every value with the
+point-rail geometry file by its content, the vehicle's digest (:func:`highfidelity.vehicle.
+presets.vehicle_digest`: every value, a CSV wheel profile by its points), the contact model,
+the solver's source digest (:func:`highfidelity.solver_source_digest`: the table code and
+its data files) and the numeric libraries' versions.  A change to any of them is another
+key: an entry is never reused for tables it is not, and old entries are left to the size
+limit.
+
+**Exactness.**  An entry is the pickled :class:`~highfidelity.contact.tables.ContactGeometry`
+(or the cone model's) behind the SHA-256 of its bytes: a load returns the very arrays the
+build returned (tests/highfidelity/test_table_cache.py runs a passage on built and on
+loaded tables and compares every array bit for bit); a file whose digest does not match
+(a truncated or damaged file) is removed and the tables are built.  Files are written to a
+temporary name and renamed, so two workers that build the same tables at once both write
+a whole file and neither reads a partial one.
+
+**Where.**  ``$FROG_CACHE_DIR/contact-tables`` (default ``$XDG_CACHE_HOME/frog-fatigue``,
+else ``~/.cache/frog-fatigue``); ``FROG_CACHE_DIR=off`` turns the disk off (the memo stays).
+At most :data:`MAX_ENTRIES` files (≈ 11 MB each) are kept, the least recently used removed.
+A directory that cannot be written is told once (a warning) and the solver goes on
+building: the cache never fails a passage.  Pickle files are loaded only from this cache
+directory, which is the user's own.
+
+Not in :data:`highfidelity.SOLVER_SOURCES`: the cache decides no number (an entry is the
+build's own result, keyed by the digest of the sources that do).
+
+May import: the solver, the contact and vehicle layers, the core.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import logging
+import os
+import pickle
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "enable", "entry_key"]
+
+log = logging.getLogger(__name__)
+
+#: Environment variable naming the cache's root directory (``off``: no disk cache).
+ENV_DIR = "FROG_CACHE_DIR"
+#: Files kept in the cache directory (least recently used removed beyond it).
+MAX_ENTRIES = 16
+#: Layout of an entry file: 32 bytes SHA-256 of the payload, then the payload (a pickle).
+CACHE_FORMAT = "frog-fatigue/contact-tables/1"
+_SUBDIR = "contact-tables"
+_DIGEST_BYTES = 32
+_warned: set[str] = set()
+
+
+def cache_dir() -> Path | None:
+    """The directory entries live in, or None when the disk cache is off."""
+    root = os.environ.get(ENV_DIR)
+    if root is not None and root.strip().lower() in ("", "off", "0", "none", "false"):
+        return None
+    if root is None:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        root = str(Path(xdg) / "frog-fatigue") if xdg else str(Path.home() / ".cache" / "frog-fatigue")
+    return Path(root).expanduser() / _SUBDIR
+
+
+def _file_sha256(path) -> str | None:
+    if path is None:
+        return None
+    from ..checksums import sha256_file
+
+    return sha256_file(path)
+
+
+@functools.lru_cache(maxsize=1)
+def _process_versions() -> dict[str, str]:
+    """The solver digest and library versions (once per process: they cannot change under
+    a running process)."""
+    import numba
+    import numpy
+    import scipy
+
+    from .. import solver_source_digest
+
+    return {"solver_source_sha256": solver_source_digest(),
+            "python": ".".join(map(str, sys.version_info[:2])),
+            "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
+
+
+def entry_key(turnout, vehicle, model: str) -> dict[str, Any]:
+    """What an entry is the tables of (see the module notes): a JSON-able dict."""
+    from ..vehicle.presets import vehicle_digest
+
+    t = turnout.to_dict()
+    t["point_geometry_sha256"] = _file_sha256(t.pop("point_geometry_path", None))
+    return {"format": CACHE_FORMAT, "model": model, "turnout": t,
+            "vehicle_sha256": vehicle_digest(vehicle), **_process_versions()}
+
+
+def _entry_name(key: dict[str, Any]) -> str:
+    text = json.dumps(key, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32] + ".pkl"
+
+
+def _warn_once(what: str, exc: BaseException) -> None:
+    if what not in _warned:
+        _warned.add(what)
+        log.warning("contact-table cache: %s (%s: %s); the tables are built instead",
+                    what, type(exc).__name__, exc)
+
+
+def load(directory: Path, key: dict[str, Any]):
+    """The tables stored under ``key`` in ``directory``, or None (absent or damaged)."""
+    path = directory / _entry_name(key)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        _warn_once(f"cannot read {path}", exc)
+        return None
+    digest, payload = data[:_DIGEST_BYTES], data[_DIGEST_BYTES:]
+    if hashlib.sha256(payload).digest() != digest:
+        log.warning("contact-table cache: %s is damaged (digest mismatch); removed, building", path)
+        path.unlink(missing_ok=True)
+        return None
+    entry = pickle.loads(payload)
+    if entry.get("key") != key:  # another key under the same name: not these tables
+        return None
+    try:
+        os.utime(path)  # least recently used is removed first
+    except OSError:
+        pass
+    return entry["tables"]
+
+
+def store(directory: Path, key: dict[str, Any], tables) -> Path | None:
+    """Write ``tables`` under ``key`` (atomically); the path, or None where it failed."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        payload = pickle.dumps({"key": key, "tables": tables}, protocol=pickle.HIGHEST_PROTOCOL)
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".pkl")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(hashlib.sha256(payload).digest())
+                f.write(payload)
+            path = directory / _entry_name(key)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as exc:
+        _warn_once(f"cannot write to {directory}", exc)
+        return None
+    _prune(directory)
+    return path
+
+
+def _prune(directory: Path) -> None:
+    files = []
+    for p in directory.glob("*.pkl"):
+        try:
+            files.append((p.stat().st_mtime, p))
+        except OSError:
+            pass
+    files.sort(reverse=True)
+    for _, p in files[MAX_ENTRIES:]:
+        p.unlink(missing_ok=True)
+
+
+class DiskTables(dict):
+    """The solver's per-process memo of contact tables (``(turnout, vehicle, model)`` →
+    tables), backed by the cache directory: a key not in memory is looked for on disk
+    (``in``), and tables put in are also written there.  The memo's own eviction
+    (``pop``) is the solver's and leaves the disk alone."""
+
+    def __init__(self, *args, directory: Path | None = None):
+        super().__init__(*args)
+        self.directory = directory
+
+    def _dir(self) -> Path | None:
+        return self.directory if self.directory is not None else cache_dir()
+
+    def __contains__(self, key) -> bool:
+        if dict.__contains__(self, key):
+            return True
+        d = self._dir()
+        if d is None:
+            return False
+        t0 = time.perf_counter()
+        tables = load(d, entry_key(*key))
+        if tables is None:
+            return False
+        dict.__setitem__(self, key, tables)
+        log.info("contact tables of %s (%s) loaded from %s in %.2f s", key[1].name, key[2], d,
+                 time.perf_counter() - t0)
+        return True
+
+    def __setitem__(self, key, tables) -> None:
+        dict.__setitem__(self, key, tables)
+        d = self._dir()
+        if d is not None:
+            store(d, entry_key(*key), tables)
+
+
+def enable() -> DiskTables:
+    """Back this process's solver memo of contact tables with the disk cache (idempotent;
+    the tables already in memory stay).  Called by the entry points that build solvers:
+    :func:`highfidelity.api.simulate_passage`, ``frog simulate`` and the run machinery's
+    worker solvers (:mod:`highfidelity.runs.generate`)."""
+    from . import runner
+
+    memo = runner._CONTACT_TABLES
+    if not isinstance(memo, DiskTables):
+        memo = runner._CONTACT_TABLES = DiskTables(memo)
+    return memo
+
+
+def contact_tables(turnout, vehicle, model: str = "profile"):
+    """The contact tables of ``vehicle`` (a :class:`~highfidelity.vehicle.model.Vehicle`)
+    on ``turnout`` as a solver gets them — from this process's memo, else the disk cache,
+    else built (and kept in both): for ``frog geometry``, which needs the tables without
+    a passage."""
+    from ..geometry.point_rail import PointRailGeometry
+    from ..track.assembly import build_track
+    from . import runner
+
+    enable()
+    geom = PointRailGeometry.from_file(turnout.point_geometry_path)
+    return runner._contact_tables(build_track(turnout), geom, vehicle, model, None)

@@ -1,0 +1,152 @@
+"""The contact tables on disk (highfidelity/solver/table_cache.py).
+
+Reference: the tables the build returns.  An entry must give back the very arrays (bit for
+bit) and a passage on loaded tables must equal the passage on built ones in every array;
+a fresh process must load instead of building; a damaged, foreign or unwritable entry must
+never give other tables or fail a passage.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from highfidelity.geometry.turnout import Turnout
+from highfidelity.solver import runner, table_cache
+from highfidelity.solver.runner import Solver
+from highfidelity.vehicle.case import Case
+from highfidelity.vehicle.presets import resolve_vehicle
+
+from ..passages import SHORT
+
+
+def _arrays_equal(a, b) -> None:
+    """Every field of two ContactArrays equal, bit for bit, with the same dtype."""
+    for name in a._fields:
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and x.shape == y.shape, name
+            assert np.array_equal(x.view(np.uint8), y.view(np.uint8)), name
+        else:
+            assert x == y, name
+
+
+@pytest.fixture(scope="module")
+def built():
+    """The CRH2's profile tables on the default turnout, as this process's solver has them."""
+    v = resolve_vehicle("crh2")
+    t = Turnout.default()
+    return t, v, table_cache.contact_tables(t, v)
+
+
+def test_an_entry_gives_back_the_built_tables_and_the_same_passage(built, tmp_path, monkeypatch):
+    """Stored and loaded: every kernel array and every rail table bit-identical; a short
+    passage on a solver that loaded them equals, array for array, the passage on a solver
+    with the built tables."""
+    t, v, cg = built
+    key = table_cache.entry_key(t, v, "profile")
+    path = table_cache.store(tmp_path, key, cg)
+    assert path is not None and path.parent == tmp_path
+    loaded = table_cache.load(tmp_path, key)
+    assert loaded is not cg
+    _arrays_equal(cg.arrays, loaded.arrays)
+    assert loaded.labels == cg.labels and loaded.gap_reference_m == cg.gap_reference_m
+    for rail, tab in cg.tables.items():
+        for f in dataclasses.fields(tab):
+            assert np.array_equal(np.asarray(getattr(tab, f.name)), np.asarray(getattr(loaded.tables[rail], f.name))), (rail, f.name)
+
+    case = Case.nominal("crh2")
+    a = Solver(v, t, SHORT).run(case)
+    monkeypatch.setattr(runner, "_CONTACT_TABLES", table_cache.DiskTables(directory=tmp_path))
+    solver = Solver(v, t, SHORT)
+    assert solver.contact is not cg  # loaded from disk, not this process's build
+    b = solver.run(case)
+    for name in ("stress_mpa", "peak_stress_mpa", "min_stress_mpa", "normal_force_kn",
+                 "lateral_force_kn", "axle_x_m", "cycles_ranges_mpa", "cycles_counts"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+FRESH = r"""
+import sys
+from highfidelity.geometry.turnout import Turnout
+from highfidelity.solver import runner, table_cache
+from highfidelity.vehicle.presets import resolve_vehicle
+
+def no_build(*a, **k):
+    raise SystemExit("built the tables instead of loading them")
+
+runner.build_contact_geometry = no_build
+cg = table_cache.contact_tables(Turnout.default(), resolve_vehicle("crh2"))
+print(len(cg.labels))
+"""
+
+
+def test_a_fresh_process_loads_the_tables_instead_of_building_them(built, tmp_path):
+    """A new process (as ``frog simulate`` or a Dask worker is) with the entry on disk
+    gets its tables without calling the build (which would exit it here)."""
+    t, v, cg = built
+    table_cache.store(tmp_path / "contact-tables", table_cache.entry_key(t, v, "profile"), cg)
+    env = {**os.environ, table_cache.ENV_DIR: str(tmp_path)}
+    r = subprocess.run([sys.executable, "-c", FRESH], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == str(len(cg.labels))
+
+
+def test_the_key_names_every_input_of_the_tables(built):
+    """Another turnout value, vehicle value or contact model is another entry; the same
+    inputs are the same entry."""
+    t, v, _ = built
+    name = table_cache._entry_name
+    base = name(table_cache.entry_key(t, v, "profile"))
+    assert base == name(table_cache.entry_key(Turnout.default(), resolve_vehicle("crh2"), "profile"))
+    other_t = dataclasses.replace(t, rail_pad_vertical_stiffness_n_per_m=2.0 * t.rail_pad_vertical_stiffness_n_per_m)
+    other_v = dataclasses.replace(v, wheel_radius_m=v.wheel_radius_m * 0.99)
+    assert len({base, name(table_cache.entry_key(other_t, v, "profile")),
+                name(table_cache.entry_key(t, other_v, "profile")),
+                name(table_cache.entry_key(t, v, "cone"))}) == 4
+    key = table_cache.entry_key(t, v, "profile")
+    assert key["solver_source_sha256"] and key["vehicle_sha256"] and "numpy" in key
+
+
+def test_a_damaged_entry_is_removed_and_a_foreign_one_is_not_used(tmp_path, caplog):
+    """A file whose bytes no longer match its digest is removed (the tables are then
+    built); an entry stored under the same name for another key is not returned."""
+    key = {"format": table_cache.CACHE_FORMAT, "k": 1}
+    path = table_cache.store(tmp_path, key, {"tables": [1.0, 2.0]})
+    assert table_cache.load(tmp_path, key) == {"tables": [1.0, 2.0]}
+    data = bytearray(path.read_bytes())
+    data[-5] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with caplog.at_level(logging.WARNING, logger="highfidelity.solver.table_cache"):
+        assert table_cache.load(tmp_path, key) is None
+    assert not path.exists() and "damaged" in caplog.text
+    table_cache.store(tmp_path, key, "x")
+    os.replace(path, tmp_path / table_cache._entry_name({"other": 2}))
+    assert table_cache.load(tmp_path, {"other": 2}) is None
+
+
+def test_off_unwritable_and_the_size_limit(tmp_path, monkeypatch, caplog):
+    """``FROG_CACHE_DIR=off`` turns the disk off; a directory that cannot be written is
+    one warning and no error; beyond MAX_ENTRIES files the least recently used go."""
+    monkeypatch.setenv(table_cache.ENV_DIR, "off")
+    assert table_cache.cache_dir() is None
+    monkeypatch.setenv(table_cache.ENV_DIR, str(tmp_path))
+    assert table_cache.cache_dir() == tmp_path / "contact-tables"
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with caplog.at_level(logging.WARNING, logger="highfidelity.solver.table_cache"):
+        assert table_cache.store(blocker / "sub", {"k": 0}, "x") is None
+    assert "cannot write" in caplog.text
+    d = tmp_path / "many"
+    for i in range(table_cache.MAX_ENTRIES + 3):
+        p = table_cache.store(d, {"k": i}, i)
+        os.utime(p, (1_000_000 + i, 1_000_000 + i))  # i is the i-th most recent
+    table_cache.store(d, {"k": "last"}, "last")
+    kept = sorted(d.glob("*.pkl"))
+    assert len(kept) == table_cache.MAX_ENTRIES
+    assert table_cache.load(d, {"k": 0}) is None and table_cache.load(d, {"k": "last"}) == "last"

@@ -8,7 +8,8 @@ alternately.  Per configuration: the median CPU time of the time loop (this thre
 time, robust to a shared machine's time slicing) and of the whole passage (wall), steps,
 Δt, steps/s and the time per phase (:mod:`solver_phases`); the ratio fast/reference of
 every repeat and its median (the figure that counts on a noisy machine), and the solver
-build (contact tables).  Unless ``--no-compile``, also the first call with an empty numba
+build (contact tables: the first build, a second solver sharing them, and their store to
+and load from the disk cache a fresh process uses).  Unless ``--no-compile``, also the first call with an empty numba
 cache (compilation) and in a second process that finds the cache (start-up), for the
 default configuration.  The load average is printed with the figures.
 
@@ -55,6 +56,24 @@ def _timed(solver, case) -> dict:
             "loop_s": p.meta["loop_s"], "passage": p}
 
 
+def _table_cache(solver, turnout) -> dict:
+    """The solver's contact tables written to and read back from a disk cache directory
+    (highfidelity/solver/table_cache.py): what a fresh process pays instead of the build."""
+    from pathlib import Path
+
+    from highfidelity.solver import table_cache
+
+    key = table_cache.entry_key(turnout, solver.base_vehicle, solver.settings.contact_model)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        path = table_cache.store(Path(d), key, solver.contact)
+        t1 = time.perf_counter()
+        table_cache.load(Path(d), key)
+        t2 = time.perf_counter()
+        return {"store_s": round(t1 - t0, 4), "load_s": round(t2 - t1, 4),
+                "entry_mb": round(path.stat().st_size / 1e6, 2)}
+
+
 def _config(solver, runs: list[dict], phases: dict | None) -> dict:
     p = runs[-1]["passage"]
     loop = statistics.median(r["loop_cpu_s"] for r in runs)
@@ -95,8 +114,13 @@ def main() -> None:
               "load_average_start": os.getloadavg(), "vehicles": {}}
     for veh in args.vehicles.split(","):
         case = Case.nominal(veh)
-        solvers = {"reference": Solver(veh, turnout, SolverSettings.reference()),
-                   "fast": Solver(veh, turnout, SolverSettings())}
+        t0 = time.perf_counter()
+        solvers = {"reference": Solver(veh, turnout, SolverSettings.reference())}
+        t1 = time.perf_counter()
+        solvers["fast"] = Solver(veh, turnout, SolverSettings())  # shares the tables
+        t2 = time.perf_counter()
+        tables = _table_cache(solvers["fast"], turnout)
+        tables.update(first_build_s=round(t1 - t0, 3), second_build_s=round(t2 - t1, 3))
         for s in solvers.values():
             s.run(case)  # compiles or loads the kernels
         runs = {k: [] for k in solvers}
@@ -119,6 +143,7 @@ def main() -> None:
             "ratio_loop_cpu_median": round(statistics.median(ratios), 3),
             "ratio_wall_median": round(statistics.median(wall_ratios), 3),
             "deviation_fast_vs_reference": {k: round(v, 5) for k, v in dev.items()},
+            "contact_tables": tables,
         }
     if not args.no_compile:
         with tempfile.TemporaryDirectory() as cache:

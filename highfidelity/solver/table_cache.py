@@ -18,9 +18,11 @@ its data files) and the numeric libraries' versions.  A change to any of them is
 key: an entry is never reused for tables it is not, and old entries are left to the size
 limit.
 
-**Exactness.**  An entry is the pickled :class:`~highfidelity.contact.tables.ContactGeometry`
-(or the cone model's) behind the SHA-256 of its bytes: a load returns the very arrays the
-build returned (tests/highfidelity/test_table_cache.py runs a passage on built and on
+**Exactness.**  An entry is the :class:`~highfidelity.contact.tables.ContactGeometry` (or
+the cone model's) as one ``.npz`` (``allow_pickle=False``: every array with its dtype and
+shape, and the structure — which class holds which field — as JSON in a byte array; the
+classes rebuilt only from the fixed list :data:`_TYPES`, nothing is unpickled) behind the
+SHA-256 of its bytes: a load returns the very arrays the build returned (tests/highfidelity/test_table_cache.py runs a passage on built and on
 loaded tables and compares every array bit for bit); a file whose digest does not match
 (a truncated or damaged file) is removed and the tables are built.  Files are written to a
 temporary name and renamed, so two workers that build the same tables at once both write
@@ -30,8 +32,7 @@ a whole file and neither reads a partial one.
 else ``~/.cache/frog-fatigue``); ``FROG_CACHE_DIR=off`` turns the disk off (the memo stays).
 At most :data:`MAX_ENTRIES` files (≈ 11 MB each) are kept, the least recently used removed.
 A directory that cannot be written is told once (a warning) and the solver goes on
-building: the cache never fails a passage.  Pickle files are loaded only from this cache
-directory, which is the user's own.
+building: the cache never fails a passage.
 
 Not in :data:`highfidelity.SOLVER_SOURCES`: the cache decides no number (an entry is the
 build's own result, keyed by the digest of the sources that do).
@@ -44,15 +45,17 @@ import functools
 import hashlib
 import json
 import logging
+import dataclasses
+import io
 import os
-import pickle
 import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "enable", "entry_key"]
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "contact_tables", "decode",
+           "enable", "encode", "entry_key", "load", "store"]
 
 log = logging.getLogger(__name__)
 
@@ -60,7 +63,7 @@ log = logging.getLogger(__name__)
 ENV_DIR = "FROG_CACHE_DIR"
 #: Files kept in the cache directory (least recently used removed beyond it).
 MAX_ENTRIES = 16
-#: Layout of an entry file: 32 bytes SHA-256 of the payload, then the payload (a pickle).
+#: Layout of an entry file: 32 bytes SHA-256 of the payload, then the payload (an .npz).
 CACHE_FORMAT = "frog-fatigue/contact-tables/1"
 _SUBDIR = "contact-tables"
 _DIGEST_BYTES = 32
@@ -113,7 +116,7 @@ def entry_key(turnout, vehicle, model: str) -> dict[str, Any]:
 
 def _entry_name(key: dict[str, Any]) -> str:
     text = json.dumps(key, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:32] + ".pkl"
+    return hashlib.sha256(text.encode()).hexdigest()[:32] + ".npz"
 
 
 def _warn_once(what: str, exc: BaseException) -> None:
@@ -138,7 +141,11 @@ def load(directory: Path, key: dict[str, Any]):
         log.warning("contact-table cache: %s is damaged (digest mismatch); removed, building", path)
         path.unlink(missing_ok=True)
         return None
-    entry = pickle.loads(payload)
+    try:
+        entry = decode(payload)
+    except (ValueError, KeyError, TypeError, OSError) as exc:  # a format this code cannot read
+        _warn_once(f"cannot read {path}", exc)
+        return None
     if entry.get("key") != key:  # another key under the same name: not these tables
         return None
     try:
@@ -152,8 +159,8 @@ def store(directory: Path, key: dict[str, Any], tables) -> Path | None:
     """Write ``tables`` under ``key`` (atomically); the path, or None where it failed."""
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        payload = pickle.dumps({"key": key, "tables": tables}, protocol=pickle.HIGHEST_PROTOCOL)
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".pkl")
+        payload = encode({"key": key, "tables": tables})
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as f:
                 f.write(hashlib.sha256(payload).digest())
@@ -172,7 +179,7 @@ def store(directory: Path, key: dict[str, Any], tables) -> Path | None:
 
 def _prune(directory: Path) -> None:
     files = []
-    for p in directory.glob("*.pkl"):
+    for p in directory.glob("*.npz"):
         try:
             files.append((p.stat().st_mtime, p))
         except OSError:
@@ -180,6 +187,87 @@ def _prune(directory: Path) -> None:
     files.sort(reverse=True)
     for _, p in files[MAX_ENTRIES:]:
         p.unlink(missing_ok=True)
+
+
+def _types() -> dict[str, type]:
+    from ..contact.arrays import ContactArrays
+    from ..contact.cone import ConeContactGeometry
+    from ..contact.tables import ContactGeometry, RailTables
+    from ..geometry.profiles import WheelProfile
+
+    return {c.__name__: c for c in (ContactArrays, ConeContactGeometry, ContactGeometry,
+                                    RailTables, WheelProfile)}
+
+
+#: The classes an entry may hold (rebuilt by name from their fields; nothing else is).
+_TYPES = ("ContactArrays", "ConeContactGeometry", "ContactGeometry", "RailTables", "WheelProfile")
+
+
+def encode(obj) -> bytes:
+    """``obj`` (the classes of :data:`_TYPES`, dicts with string keys, lists, tuples, NumPy
+    arrays and scalars, Python numbers, strings, None) as one ``.npz``'s bytes."""
+    import numpy as np
+
+    arrays: dict[str, Any] = {}
+
+    def put(a) -> dict:
+        name = f"a{len(arrays)}"
+        if a.dtype.hasobject:
+            raise TypeError("an object array cannot be stored")
+        arrays[name] = a
+        return {"array": name}
+
+    def enc(x):
+        if isinstance(x, np.ndarray):
+            return put(x)
+        if isinstance(x, np.generic):
+            return {"scalar": put(np.asarray(x))["array"]}
+        if type(x).__name__ in _TYPES:
+            names = x._fields if isinstance(x, tuple) else [f.name for f in dataclasses.fields(x)]
+            return {"type": type(x).__name__, "fields": {n: enc(getattr(x, n)) for n in names}}
+        if isinstance(x, dict):
+            if not all(isinstance(k, str) for k in x):
+                raise TypeError("only string keys can be stored")
+            return {"dict": {k: enc(v) for k, v in x.items()}}
+        if isinstance(x, (list, tuple)):
+            return {"tuple" if isinstance(x, tuple) else "list": [enc(v) for v in x]}
+        if x is None or isinstance(x, (bool, int, float, str)):
+            return {"value": x}
+        raise TypeError(f"cannot store a {type(x).__name__}")
+
+    tree = json.dumps(enc(obj), allow_nan=True).encode()
+    buf = io.BytesIO()
+    np.savez(buf, __tree__=np.frombuffer(tree, dtype=np.uint8), **arrays)
+    return buf.getvalue()
+
+
+def decode(payload: bytes):
+    """What :func:`encode` stored (``allow_pickle=False``; classes only from :data:`_TYPES`)."""
+    import numpy as np
+
+    types = _types()
+    with np.load(io.BytesIO(payload), allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    tree = json.loads(arrays.pop("__tree__").tobytes().decode())
+
+    def dec(n):
+        if "array" in n:
+            return arrays[n["array"]]
+        if "scalar" in n:
+            return arrays[n["scalar"]][()]
+        if "type" in n:
+            if n["type"] not in _TYPES:
+                raise ValueError(f"unknown type {n['type']!r}")
+            return types[n["type"]](**{k: dec(v) for k, v in n["fields"].items()})
+        if "dict" in n:
+            return {k: dec(v) for k, v in n["dict"].items()}
+        if "tuple" in n:
+            return tuple(dec(v) for v in n["tuple"])
+        if "list" in n:
+            return [dec(v) for v in n["list"]]
+        return n["value"]
+
+    return dec(tree)
 
 
 class DiskTables(dict):

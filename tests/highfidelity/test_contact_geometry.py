@@ -71,19 +71,16 @@ def test_frog_geometry_command_is_the_library_answer(geometries, solvers, tmp_pa
                                                     monkeypatch):
     """``frog geometry`` as the README runs it (text for the CRH2; ``--json --out`` for the
     C70), in process: the JSON holds the library's numbers and names its figures, which it
-    wrote; the text names the transfer and the kink.  The command's contact tables are
-    this process's (the same ``build_contact_geometry`` as the command's own: the README
-    block, slow tier, builds them in fresh processes)."""
-    import highfidelity.contact.frog_geometry as fg
+    wrote; the text names the transfer and the kink.  The command gets its contact tables
+    as a solver does (highfidelity/solver/table_cache.py): here this process's, which the
+    solvers above built (the README block, slow tier, runs it in fresh processes)."""
+    from highfidelity.solver import runner
     from reliability.cli import main
 
-    real = fg.frog_geometry
+    def no_build(*args, **kwargs):
+        raise AssertionError("frog geometry built its tables instead of using the solvers'")
 
-    def with_these_tables(vehicle, turnout=None):
-        assert turnout in (None, Turnout.default())
-        return real(vehicle, turnout, contact=solvers[vehicle].contact)
-
-    monkeypatch.setattr(fg, "frog_geometry", with_these_tables)
+    monkeypatch.setattr(runner, "build_contact_geometry", no_build)
     assert main(["geometry", "--vehicle", "passenger"]) == 0
     text = capsys.readouterr().out
     p = geometries["passenger"]

@@ -56,6 +56,8 @@ def test_an_entry_gives_back_the_built_tables_and_the_same_passage(built, tmp_pa
     assert loaded is not cg
     _arrays_equal(cg.arrays, loaded.arrays)
     assert loaded.labels == cg.labels and loaded.gap_reference_m == cg.gap_reference_m
+    assert loaded.wheel.name == cg.wheel.name and loaded.wheel.conicity == cg.wheel.conicity
+    assert np.array_equal(loaded.wheel.s_m, cg.wheel.s_m) and np.array_equal(loaded.wheel.h_m, cg.wheel.h_m)
     for rail, tab in cg.tables.items():
         for f in dataclasses.fields(tab):
             assert np.array_equal(np.asarray(getattr(tab, f.name)), np.asarray(getattr(loaded.tables[rail], f.name))), (rail, f.name)
@@ -147,6 +149,33 @@ def test_off_unwritable_and_the_size_limit(tmp_path, monkeypatch, caplog):
         p = table_cache.store(d, {"k": i}, i)
         os.utime(p, (1_000_000 + i, 1_000_000 + i))  # i is the i-th most recent
     table_cache.store(d, {"k": "last"}, "last")
-    kept = sorted(d.glob("*.pkl"))
+    kept = sorted(d.glob("*.npz"))
     assert len(kept) == table_cache.MAX_ENTRIES
     assert table_cache.load(d, {"k": 0}) is None and table_cache.load(d, {"k": "last"}) == "last"
+
+
+def test_the_cone_tables_round_trip_and_nothing_else_is_rebuilt():
+    """The cone model's tables (its own class) come back with every array bit-identical;
+    a stored structure naming a class outside the fixed list is refused, not built."""
+    import json
+
+    from highfidelity.contact.cone import build_cone_contact_geometry
+    from highfidelity.geometry.point_rail import PointRailGeometry
+    from highfidelity.track.assembly import build_track
+
+    t = Turnout.default()
+    cone = build_cone_contact_geometry(build_track(t), PointRailGeometry.from_file(t.point_geometry_path),
+                                       resolve_vehicle("crh2"))
+    back = table_cache.decode(table_cache.encode(cone))
+    assert type(back) is type(cone) and back.labels == cone.labels
+    _arrays_equal(cone.arrays, back.arrays)
+    for f in ("grid_x_m", "y_line_m", "lowering_m"):
+        for rail, a in getattr(cone, f).items():
+            assert np.array_equal(a, getattr(back, f)[rail]) and a.dtype == getattr(back, f)[rail].dtype
+    assert back.conicity == cone.conicity and back.tape_half_m == cone.tape_half_m
+    import io
+    buf = io.BytesIO()
+    tree = json.dumps({"type": "Popen", "fields": {"args": {"value": "true"}}}).encode()
+    np.savez(buf, __tree__=np.frombuffer(tree, dtype=np.uint8))
+    with pytest.raises(ValueError, match="unknown type"):
+        table_cache.decode(buf.getvalue())

@@ -5,7 +5,8 @@ Pipeline, one subpackage per layer, each importing only those below it
 
     cli/       command layer: frog track, static, simulate, geometry, design, generate
     runs/      design → generate (Dask) → dataset            (orchestration, no physics)
-    solver/    runner (builds once, runs cases) → integrator (numba kernels) → passage
+    solver/    runner (builds once, runs cases) → integrator (numba kernels) → passage;
+               table_cache (the contact tables on disk for the next process)
     contact/   tables (real profiles), cone → arrays (ContactArrays); hertz, kalker,
                fastsim (the laws); frog_geometry (the contact geometry without dynamics)
     track/     beam → assembly (build_track) → model (TrackModel, static solve) → stress

@@ -38,6 +38,13 @@ regression check, refuses any file whose recorded digest is neither ``OLD_DIGEST
 current one, and first verifies every data file and metadata digest as :func:`upgrade` does
 (the data files are never touched).
 
+**Recording the same numbers instead (preferred).**  Restamping reaches only the directories
+named; a user's own studies, datasets and models would still name the old digest.  Since
+highfidelity/lineage.py, the change records once that this solver gives the old one's
+numbers, and every comparison and study key treats the two digests as one solver:
+
+    python -m highfidelity.digest --same-numbers-as OLD_DIGEST --bit-identical --evidence "…"
+
 **Adding the vehicle's identity.**  Since vehicles are data (issue 20), every design,
 dataset, run and model records the vehicle's name (its preset name: ``crh2``, not the
 alias ``passenger``), ``vehicle_sha256`` (:func:`highfidelity.vehicle.presets.vehicle_digest`)
@@ -330,6 +337,32 @@ def _upgrade_model(d: Path, meta_path: Path, what: str, meta: dict) -> list[str]
     return [f"{what}: model.json records vehicle {v.name} ({train.vehicle_sha256[:12]}…)"]
 
 
+SAME_NUMBERS_USAGE = (f"{UPGRADE_COMMAND} --same-numbers-as OLD_DIGEST --bit-identical "
+                      '--evidence "WHAT SHOWED IT"  (only after tools/passage_regression.py '
+                      "compare found every passage bit-identical)")
+
+
+def _same_numbers_args(args: list[str]) -> tuple[str, str] | None:
+    """(OLD, evidence) of ``--same-numbers-as OLD --bit-identical --evidence TEXT`` (nothing
+    else on the line), else None (a usage error)."""
+    opts: dict[str, str] = {}
+    rest = list(args)
+    for flag in ("--same-numbers-as", "--evidence"):
+        if flag in rest:
+            i = rest.index(flag)
+            if i + 1 >= len(rest) or rest[i + 1].startswith("--"):
+                rest = ["--bad"]
+                break
+            opts[flag] = rest[i + 1]
+            del rest[i:i + 2]
+    confirmed = "--bit-identical" in rest
+    if confirmed:
+        rest.remove("--bit-identical")
+    if rest or not confirmed or len(opts) != 2:
+        return None
+    return opts["--same-numbers-as"], opts["--evidence"]
+
+
 RESTAMP_USAGE = (f"{UPGRADE_COMMAND} --restamp --from OLD_DIGEST --bit-identical DIR [DIR ...]  "
                  "(only after checking that every passage is bit-identical)")
 
@@ -339,6 +372,19 @@ def main(argv: list[str] | None = None) -> int:
     ``… --restamp --from OLD --bit-identical DIR [DIR ...]`` (rewrite the recorded solver
     digest, module notes): exit 0, or 2 with one line."""
     args = list(sys.argv[1:] if argv is None else argv)
+    if "--same-numbers-as" in args:  # this solver gives OLD's numbers (highfidelity/lineage.py)
+        from .lineage import add_entry
+
+        parsed = _same_numbers_args(args)
+        if parsed is None:
+            print(f"usage: {SAME_NUMBERS_USAGE}", file=sys.stderr)
+            return 2
+        try:
+            print(add_entry(*parsed))
+        except ParameterError as exc:
+            print(f"digest: error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     restamping = "--restamp" in args
     vehicle = "--vehicle" in args
     if vehicle:

@@ -354,8 +354,12 @@ def _check_run_file(out: Path, info: dict[str, Any]) -> dict[str, Any]:
             old = json.loads(path.read_text())
         except ValueError:
             raise ParameterError(f"{path}: not valid JSON (damaged); use a new --out") from None
+        from ..lineage import same_numbers
+
         for key in ("format", "design_digest", "vehicle", "vehicle_sha256", "solver_version",
                     "solver_source_sha256", "turnout", "settings", "cycle_floor_mpa"):
+            if key == "solver_source_sha256" and same_numbers(old.get(key), info[key]):
+                continue  # a solver with the same numbers (highfidelity/lineage.py)
             if json.dumps(old.get(key), sort_keys=True) != json.dumps(info[key], sort_keys=True):
                 raise ParameterError(
                     f"out {out}: holds a run with a different {key} than this one; "

@@ -13,8 +13,9 @@ which also looks on disk before a build and writes what was built.
 **What an entry is keyed by** (:func:`entry_key`): the turnout's every value with the
 point-rail geometry file by its content, the vehicle's digest (:func:`highfidelity.vehicle.
 presets.vehicle_digest`: every value, a CSV wheel profile by its points), the contact model,
-the solver's source digest (:func:`highfidelity.solver_source_digest`: the table code and
-its data files) and the numeric libraries' versions.  A change to any of them is another
+the solver's numbers digest (:func:`highfidelity.lineage.current_numbers_digest`: the
+source digest of the table code and its data files, or of the earliest solver shown to
+give the same numbers) and the numeric libraries' versions.  A change to any of them is another
 key: an entry is never reused for tables it is not, and old entries are left to the size
 limit.
 
@@ -97,9 +98,9 @@ def _process_versions() -> dict[str, str]:
     import numpy
     import scipy
 
-    from .. import solver_source_digest
+    from ..lineage import current_numbers_digest
 
-    return {"solver_source_sha256": solver_source_digest(),
+    return {"solver_numbers_sha256": current_numbers_digest(),
             "python": ".".join(map(str, sys.version_info[:2])),
             "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
 
@@ -236,9 +237,9 @@ def encode(obj) -> bytes:
         raise TypeError(f"cannot store a {type(x).__name__}")
 
     tree = json.dumps(enc(obj), allow_nan=True).encode()
-    buf = io.BytesIO()
-    np.savez(buf, __tree__=np.frombuffer(tree, dtype=np.uint8), **arrays)
-    return buf.getvalue()
+    tmp_buffer = io.BytesIO()  # in memory: store() writes it to a temporary file, then renames
+    np.savez(tmp_buffer, __tree__=np.frombuffer(tree, dtype=np.uint8), **arrays)
+    return tmp_buffer.getvalue()
 
 
 def decode(payload: bytes):

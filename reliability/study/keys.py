@@ -100,14 +100,18 @@ def turnout_identity(turnout) -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple[str, str]:
-    from highfidelity import __version__, solver_source_digest
+    from highfidelity import __version__
+    from highfidelity.lineage import current_numbers_digest
 
-    return __version__, solver_source_digest()
+    return __version__, current_numbers_digest()
 
 
 def _solver_versions() -> dict[str, str]:
-    """This solver's version and source digest (computed once per process: the sources
-    cannot change under a running process)."""
+    """This solver's version and numbers digest (computed once per process: the sources
+    cannot change under a running process).  The key ``solver_source_sha256`` holds
+    :func:`highfidelity.lineage.numbers_digest` of the source digest — the source digest
+    itself unless a refactor recorded that it gives an earlier solver's numbers (then that
+    one's): a stage made by a solver with the same numbers stays done."""
     version, digest = _versions()
     return {"solver_version": version, "solver_source_sha256": digest}
 
@@ -135,6 +139,7 @@ def generate_inputs_of_manifest(manifest: Mapping[str, Any]) -> dict[str, Any] |
     """:func:`generate_inputs` as a dataset's ``manifest.json`` records them (None when it
     does not record them all)."""
     from highfidelity.geometry.turnout import Turnout
+    from highfidelity.lineage import numbers_digest
     from highfidelity.params import ParameterError
     from highfidelity.runs.dataset import DATASET_FORMAT
     from highfidelity.solver.runner import SolverSettings
@@ -152,7 +157,7 @@ def generate_inputs_of_manifest(manifest: Mapping[str, Any]) -> dict[str, Any] |
                 "solver_settings": dataclasses.asdict(settings),
                 "cycle_floor_mpa": float(manifest["cycle_floor_mpa"]),
                 "solver_version": manifest["solver_version"],
-                "solver_source_sha256": manifest["solver_source_sha256"],
+                "solver_source_sha256": numbers_digest(manifest["solver_source_sha256"]),
                 "format": manifest.get("format", DATASET_FORMAT)}
     except (KeyError, TypeError, ValueError, ParameterError):
         return None

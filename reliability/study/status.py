@@ -178,12 +178,14 @@ def study_models(directory: str | Path, *, what: str = "--study") -> tuple[Any, 
 def _model_mismatch(ctx, vehicle: str, manifest: dict | None) -> str | None:
     """Why the recorded model of ``vehicle`` no longer fits: its data's solver or vehicle."""
     from highfidelity import solver_source_digest
+    from highfidelity.lineage import same_numbers
 
     stages = (manifest or {}).get("stages") or {}
     if not stages.get(f"{vehicle}/train-surrogate"):
         return None
     inp = (stages.get(train_data_id(ctx.cfg, vehicle)) or {}).get("inputs") or {}
-    if inp.get("solver_source_sha256") not in (None, solver_source_digest()):
+    if inp.get("solver_source_sha256") is not None and not same_numbers(
+            inp["solver_source_sha256"], solver_source_digest()):
         return (f"it was trained on data of another solver (source digest "
                 f"{inp['solver_source_sha256'][:12]}…, this solver's {solver_source_digest()[:12]}…)")
     if inp.get("vehicle_sha256") not in (None, ctx.vehicle_sha256[vehicle]):

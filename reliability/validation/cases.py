@@ -71,13 +71,14 @@ def _run_key(vehicle: str, df, settings, vehicle_sha256: str = "", turnout=None)
     """Identity of a spot-check run: the cases' inputs, vehicle (label and definition),
     solver settings and version, and the turnout where it is not the default — a rerun
     with the same ones reuses (and resumes) the same run directory."""
-    from highfidelity import __version__, solver_source_digest
+    from highfidelity import __version__
     from highfidelity.geometry.turnout import Turnout
+    from highfidelity.lineage import current_numbers_digest
 
     h = hashlib.sha256()
     h.update(vehicle.encode())
     h.update(vehicle_sha256.encode())
-    h.update(solver_source_digest().encode())
+    h.update(current_numbers_digest().encode())  # a solver with the same numbers: the same run
     h.update(np.ascontiguousarray(df[list(INPUT_NAMES)].to_numpy(np.float64)).tobytes())
     h.update(json.dumps(dataclasses.asdict(settings), sort_keys=True).encode())
     h.update(__version__.encode())

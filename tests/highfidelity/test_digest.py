@@ -20,16 +20,19 @@ MODELS = sorted(p.parent for p in (ROOT / "surrogate" / "models").glob("*/model.
 
 @pytest.mark.skipif(not DATASETS, reason="the solver datasets are not in this checkout")
 def test_shipped_data_records_this_solver():
-    """Every shipped dataset, run and model names the solver in this tree: a change to the
-    solver's sources (even a pure move) must regenerate the data or, once the passages are
-    shown bit-identical, restamp it (docs/model.md "Provenance")."""
+    """Every shipped dataset, run and model names the solver in this tree or one with its
+    numbers: a change to the solver's sources (even a pure move) must regenerate the data
+    or, once the passages are shown bit-identical, record the same numbers
+    (highfidelity/lineage.py) or restamp it (docs/model.md "Provenance")."""
+    from highfidelity.lineage import same_numbers
+
     digest = highfidelity.solver_source_digest()
     for d in DATASETS:
-        assert json.loads((d / "manifest.json").read_text())[SOLVER_DIGEST_KEY] == digest, d
-        assert json.loads((d / "run.json").read_text())[SOLVER_DIGEST_KEY] == digest, d
+        assert same_numbers(json.loads((d / "manifest.json").read_text())[SOLVER_DIGEST_KEY], digest), d
+        assert same_numbers(json.loads((d / "run.json").read_text())[SOLVER_DIGEST_KEY], digest), d
     for d in MODELS:
         for name, info in json.loads((d / "model.json").read_text())["datasets"].items():
-            assert info[SOLVER_DIGEST_KEY] == digest, (d, name)
+            assert same_numbers(info[SOLVER_DIGEST_KEY], digest), (d, name)
 
 
 @pytest.fixture

@@ -112,7 +112,7 @@ def test_the_key_names_every_input_of_the_tables(built):
                 name(table_cache.entry_key(t, other_v, "profile")),
                 name(table_cache.entry_key(t, v, "cone"))}) == 4
     key = table_cache.entry_key(t, v, "profile")
-    assert key["solver_source_sha256"] and key["vehicle_sha256"] and "numpy" in key
+    assert key["solver_numbers_sha256"] and key["vehicle_sha256"] and "numpy" in key
 
 
 def test_a_damaged_entry_is_removed_and_a_foreign_one_is_not_used(tmp_path, caplog):

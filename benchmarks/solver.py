@@ -104,6 +104,10 @@ def main() -> None:
     ap.add_argument("--no-phases", action="store_true", help="skip the phase breakdown")
     ap.add_argument("--vehicles", default="passenger,freight")
     args = ap.parse_args()
+    # an empty contact-table cache of this run's own: the first solver build builds the
+    # tables (measured), a second solver and the child processes load them
+    tables_dir = tempfile.TemporaryDirectory(prefix="frog-bench-tables-")
+    os.environ["FROG_CACHE_DIR"] = tables_dir.name
     from highfidelity.geometry.turnout import Turnout
     from highfidelity.solver.accuracy import passage_deviation
     from highfidelity.solver.runner import Solver, SolverSettings
@@ -155,6 +159,7 @@ def main() -> None:
                     "second_process_s": round(warm["first_run_s"], 3),
                     "second_process_import_and_build_s": round(warm["import_build_s"], 3),
                 }
+    tables_dir.cleanup()
     result["load_average_end"] = os.getloadavg()
     json.dump(result, sys.stdout, indent=2)
     print()

@@ -107,9 +107,6 @@ def simulate_passage(vehicle="passenger", *, turnout=None, settings=None,
                                                if k not in SolverSettings.NUMERICS_FIELDS})
     if turnout is None or isinstance(turnout, str) or hasattr(turnout, "__fspath__"):
         turnout = load_turnout(None if turnout is None else str(turnout))
-    from .solver import table_cache
-
-    table_cache.enable()  # a fresh process loads its contact tables from disk
     passage = simulate(case, turnout, settings, vehicle=v)
     point = np.flatnonzero(passage.rail_mask("point"))
     point = point[np.argsort(passage.section_x_m[point], kind="stable")]

@@ -18,9 +18,6 @@ def pytest_configure(config):
     if "FROG_CACHE_DIR" not in os.environ:
         _CACHE_DIR = tempfile.mkdtemp(prefix="frog-test-cache-")
         os.environ["FROG_CACHE_DIR"] = _CACHE_DIR
-    from highfidelity.solver import table_cache
-
-    table_cache.enable()  # what this process builds, the subprocesses load
 
 
 def pytest_unconfigure(config):

@@ -139,9 +139,6 @@ def _cmd_simulate(args) -> int:
     make = SolverSettings.reference if args.reference else SolverSettings
     settings = make(contact_model=args.contact_model)
     announce_compilation(args, "simulate")
-    from ..solver import table_cache
-
-    table_cache.enable()  # a fresh process loads its contact tables from disk
     t0 = time.perf_counter()
     try:
         passage = simulate(case, turnout, settings, vehicle=vehicle)
@@ -188,7 +185,7 @@ def _cmd_geometry(args) -> int:
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{_dir_name(args.vehicle, vehicle)}"
     from ..vehicle.presets import vehicle_identity
 
-    from ..solver.table_cache import contact_tables
+    from ..solver.runner import contact_tables
 
     # the tables from the disk cache (a solver's, the same build) where a run made them
     contact = contact_tables(turnout, vehicle)

@@ -89,6 +89,11 @@ _GRID_PER_SEGMENT = 8
 _ON_LINE_TOL_M = 1e-12
 
 
+#: The section grids computed in this process (:attr:`PointRailGeometry._grid`), by the
+#: geometry's values (:meth:`PointRailGeometry._grid_key`).
+_GRIDS: dict[str, dict[str, Any]] = {}
+
+
 def _packaged_path_text() -> tuple[str, str]:
     ref = resources.files("highfidelity.data").joinpath("point_rail.toml")
     return "point_rail.toml (packaged)", ref.read_text()
@@ -460,12 +465,31 @@ class PointRailGeometry:
         """Properties of the unplaned base section (CHN60 by default)."""
         return chn60() if self.base_outline_m is None else polygon_properties(self._base)
 
+    def _grid_key(self) -> str:
+        """SHA-256 of every field's value: two geometries with equal tables share a grid."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            h.update(f.name.encode())
+            if v is None or isinstance(v, str):
+                h.update(repr(v).encode())
+            else:
+                h.update(np.ascontiguousarray(v, dtype=float).tobytes())
+        return h.hexdigest()
+
     @functools.cached_property
     def _grid(self) -> dict[str, Any]:
         # Exact sections on every table station and _GRID_PER_SEGMENT sub-stations per
         # segment.  The tables are C1 cubics between stations, so the properties are
         # smooth inside a segment and may change curvature only at stations: one not-a-knot cubic spline per
         # segment, joined into a piecewise polynomial (error ~h⁴; the tests bound it).
+        # Computed once per process and tables (≈ 1 s): the track assembly and the
+        # stress recovery read the same file into two instances.
+        key = self._grid_key()
+        if key in _GRIDS:
+            return _GRIDS[key]
         from scipy.interpolate import CubicSpline, PPoly  # lazy: keep the import light
 
         segs = list(zip(self.x_m[:-1], self.x_m[1:]))
@@ -480,6 +504,9 @@ class PointRailGeometry:
                 bps.append(sp.x[1:])
             out[f] = PPoly(np.concatenate(coefs, axis=1), np.concatenate(bps), extrapolate=False)
         logger.debug("point rail: cached %d exact sections", len(rows))
+        if len(_GRIDS) >= 8:
+            _GRIDS.pop(next(iter(_GRIDS)))
+        _GRIDS[key] = out
         return out
 
     def sections_along(self, x_m) -> dict[str, np.ndarray]:

@@ -97,10 +97,7 @@ def _worker_solver(vehicle: str, turnout_json: str, settings_json: str):
     from ..geometry.turnout import Turnout
     from ..solver.runner import Solver, SolverSettings
 
-    from ..solver import table_cache
-
     t0 = time.perf_counter()
-    table_cache.enable()  # a worker's first solver loads the contact tables from disk
     turnout = Turnout.from_dict(json.loads(turnout_json))
     solver = Solver(_vehicle_of(vehicle), turnout, SolverSettings(**json.loads(settings_json)))
     if len(_SOLVERS) >= _MAX_SOLVERS:

@@ -139,20 +139,33 @@ def implicit_damping_operator(mass: np.ndarray, C, dt_s: float,
     if T is not None:
         A = sp.csr_matrix(T.T @ A @ T)
     A = sp.csr_matrix(A)
+    A.sum_duplicates()
     ncomp, label = connected_components(A, directed=False)
     order = np.argsort(label, kind="stable")
     bounds = np.flatnonzero(np.diff(label[order])) + 1
+    blocks = np.split(order, bounds)
+    # each block's dense matrix from A's entries (an entry joins two DOFs of one block):
+    # local index of every DOF within its block, then the blocks of one size as one stack
+    # (np.linalg.inv inverts a stack matrix by matrix: the same LAPACK call per block)
+    local = np.empty(A.shape[0], dtype=np.int64)
+    for block in blocks:
+        local[block] = np.arange(block.size)
+    coo = A.tocoo()
+    sizes = np.array([b.size for b in blocks])
     rows, cols, vals = [], [], []
-    for block in np.split(order, bounds):
-        if block.size == 1:
-            rows.append(block)
-            cols.append(block)
-            vals.append(np.array([1.0 / A[block[0], block[0]]]))
-            continue
-        inv = np.linalg.inv(A[block][:, block].toarray())
-        rows.append(np.repeat(block, block.size))
-        cols.append(np.tile(block, block.size))
-        vals.append(inv.ravel())
+    for size in np.unique(sizes):
+        group = [blocks[k] for k in np.flatnonzero(sizes == size)]
+        slot = np.full(A.shape[0], -1, dtype=np.int64)
+        for g, block in enumerate(group):
+            slot[block] = g
+        dense = np.zeros((len(group), size, size))
+        mine = slot[coo.row] >= 0
+        dense[slot[coo.row[mine]], local[coo.row[mine]], local[coo.col[mine]]] = coo.data[mine]
+        inv = 1.0 / dense[:, 0, 0] if size == 1 else np.linalg.inv(dense)
+        for g, block in enumerate(group):
+            rows.append(np.repeat(block, size))
+            cols.append(np.tile(block, size))
+            vals.append(np.array([inv[g]]) if size == 1 else inv[g].ravel())
     Ginv = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                          shape=A.shape)
     if T is not None:

@@ -44,10 +44,11 @@ from .numerics import (
 from .kernel_arrays import block_permutation, kernel_track_arrays, rail_permutation
 from .passage import Passage
 from .settings import CONTACT_MODELS, TRACK_INTEGRATORS, SolverSettings
+from .table_cache import DiskTables
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Solver", "SimulationError", "simulate", "SolverSettings"]
+__all__ = ["Solver", "SimulationError", "simulate", "SolverSettings", "contact_tables"]
 
 
 class KernelCall(NamedTuple):
@@ -363,12 +364,9 @@ def _longest_flight_ms(out: Outputs, cont, record_dt: float) -> float:
 #: Contact tables built in this process, by (turnout, vehicle, contact model): solvers of
 #: the same turnout and vehicle with other numerical settings (the reference and the
 #: fast configuration) share them instead of rebuilding them (≈ 17 s each on the project's
-#: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0).  The entry points (the Python API,
-#: ``frog simulate`` and ``frog geometry``, the run machinery's workers) put
-#: :class:`.table_cache.DiskTables` in its place (:func:`.table_cache.enable`), which also
-#: keeps the tables on disk for the next process: the lookups below (``in``, ``[…] =``)
-#: are the ones it serves.
-_CONTACT_TABLES: dict = {}
+#: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0), and kept on disk for the next
+#: process (:mod:`.table_cache`: a fresh process loads them in ≈ 0.05 s).
+_CONTACT_TABLES: dict = DiskTables()
 
 
 def _contact_tables(track: TrackModel, geometry, vehicle, model: str, plain_rail_dip):
@@ -387,6 +385,14 @@ def _contact_tables(track: TrackModel, geometry, vehicle, model: str, plain_rail
             _CONTACT_TABLES.pop(next(iter(_CONTACT_TABLES)))
         _CONTACT_TABLES[key] = build()
     return _CONTACT_TABLES[key]
+
+
+def contact_tables(turnout: Turnout, vehicle: Vehicle, model: str = "profile"):
+    """The contact tables of ``vehicle`` on ``turnout`` as a solver gets them — from this
+    process's memo, else the disk cache, else built (and kept in both): for ``frog
+    geometry``, which needs the tables without a passage."""
+    geom = PointRailGeometry.from_file(turnout.point_geometry_path)
+    return _contact_tables(build_track(turnout), geom, vehicle, model, None)
 
 
 _SOLVERS: dict = {}

@@ -7,15 +7,15 @@ lateral offset) takes ≈ 17 s on the project's 2-core machine, against ≈ 1 s 
 passage itself; every fresh process paid it — ``frog simulate``, each Dask worker of
 ``frog generate`` / ``validate`` / ``adapt`` / ``study run``.  The solver keeps the tables
 it built in a per-process memo (``highfidelity.solver.runner._CONTACT_TABLES``, keyed by
-turnout, vehicle and contact model); :func:`enable` puts :class:`DiskTables` in its place,
-which also looks on disk before a build and writes what was built.
+turnout, vehicle and contact model), a :class:`DiskTables`: it also looks on disk before a
+build and writes what was built, for every solver of every process.
 
 **What an entry is keyed by** (:func:`entry_key`): the turnout's every value with the
 point-rail geometry file by its content, the vehicle's digest (:func:`highfidelity.vehicle.
 presets.vehicle_digest`: every value, a CSV wheel profile by its points), the contact model,
-the solver's numbers digest (:func:`highfidelity.lineage.current_numbers_digest`: the
-source digest of the table code and its data files, or of the earliest solver shown to
-give the same numbers) and the numeric libraries' versions.  A change to any of them is another
+the SHA-256 of the solver sources' bytes (:data:`highfidelity.SOLVER_SOURCES`: the table
+code and its data files; stricter than the source digest, which skips comments, and
+computed in milliseconds) and the numeric libraries' versions.  A change to any of them is another
 key: an entry is never reused for tables it is not, and old entries are left to the size
 limit.
 
@@ -38,7 +38,7 @@ building: the cache never fails a passage.
 Not in :data:`highfidelity.SOLVER_SOURCES`: the cache decides no number (an entry is the
 build's own result, keyed by the digest of the sources that do).
 
-May import: the solver, the contact and vehicle layers, the core.
+May import: the contact and vehicle layers, the core (the runner imports this module).
 """
 from __future__ import annotations
 
@@ -52,11 +52,12 @@ import os
 import sys
 import tempfile
 import time
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "contact_tables", "decode",
-           "enable", "encode", "entry_key", "load", "store"]
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "decode", "encode", "entry_key",
+           "load", "store"]
 
 log = logging.getLogger(__name__)
 
@@ -92,15 +93,21 @@ def _file_sha256(path) -> str | None:
 
 @functools.lru_cache(maxsize=1)
 def _process_versions() -> dict[str, str]:
-    """The solver digest and library versions (once per process: they cannot change under
-    a running process)."""
+    """The solver sources' bytes and the library versions (once per process: they cannot
+    change under a running process)."""
     import numba
     import numpy
     import scipy
 
-    from ..lineage import current_numbers_digest
+    from .. import SOLVER_SOURCES
 
-    return {"solver_numbers_sha256": current_numbers_digest(),
+    # the raw bytes, not solver_source_digest()'s syntax trees (1.6 s a process, against
+    # milliseconds): stricter — a comment edited is a new entry, built once
+    h = hashlib.sha256()
+    root = resources.files("highfidelity")
+    for name in SOLVER_SOURCES:
+        h.update(name.encode() + b"\0" + root.joinpath(name).read_bytes())
+    return {"solver_sources_sha256": h.hexdigest(),
             "python": ".".join(map(str, sys.version_info[:2])),
             "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
 
@@ -305,29 +312,3 @@ class DiskTables(dict):
         if d is not None:
             store(d, entry_key(*key), tables)
 
-
-def enable() -> DiskTables:
-    """Back this process's solver memo of contact tables with the disk cache (idempotent;
-    the tables already in memory stay).  Called by the entry points that build solvers:
-    :func:`highfidelity.api.simulate_passage`, ``frog simulate`` and the run machinery's
-    worker solvers (:mod:`highfidelity.runs.generate`)."""
-    from . import runner
-
-    memo = runner._CONTACT_TABLES
-    if not isinstance(memo, DiskTables):
-        memo = runner._CONTACT_TABLES = DiskTables(memo)
-    return memo
-
-
-def contact_tables(turnout, vehicle, model: str = "profile"):
-    """The contact tables of ``vehicle`` (a :class:`~highfidelity.vehicle.model.Vehicle`)
-    on ``turnout`` as a solver gets them — from this process's memo, else the disk cache,
-    else built (and kept in both): for ``frog geometry``, which needs the tables without
-    a passage."""
-    from ..geometry.point_rail import PointRailGeometry
-    from ..track.assembly import build_track
-    from . import runner
-
-    enable()
-    geom = PointRailGeometry.from_file(turnout.point_geometry_path)
-    return runner._contact_tables(build_track(turnout), geom, vehicle, model, None)

@@ -49,7 +49,7 @@ def test_restamp_rewrites_the_digest_and_keeps_the_data_loadable(copies):
     from surrogate.model_io import load_model
 
     ds, model = copies
-    old, new = highfidelity.solver_source_digest(), "f" * 64
+    old, new = json.loads((ds / "manifest.json").read_text())[SOLVER_DIGEST_KEY], "f" * 64
     cases = (ds / "cases.parquet").read_bytes()
     assert len(restamp(ds, old, new=new)) == 2
     assert len(restamp(model, old, new=new)) == 1
@@ -78,9 +78,11 @@ def test_restamp_refuses_a_foreign_digest_and_damaged_data(copies):
 def test_restamp_needs_the_regression_check_confirmed(copies, capsys):
     ds, _ = copies
     before = (ds / "manifest.json").read_text()
-    old = highfidelity.solver_source_digest()
+    old = json.loads(before)[SOLVER_DIGEST_KEY]
     assert main(["--restamp", "--from", old, str(ds)]) == 2
     assert "--bit-identical" in capsys.readouterr().err
     assert (ds / "manifest.json").read_text() == before
-    assert main(["--restamp", "--from", old, "--bit-identical", str(ds)]) == 0  # no change
+    assert main(["--restamp", "--from", old, "--bit-identical", str(ds)]) == 0
+    assert json.loads((ds / "manifest.json").read_text())[SOLVER_DIGEST_KEY] == highfidelity.solver_source_digest()
+    assert main(["--restamp", "--from", old, "--bit-identical", str(ds)]) == 0  # no change now
     assert "already records" in capsys.readouterr().out

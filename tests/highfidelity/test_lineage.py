@@ -24,15 +24,28 @@ def _entry(new, old, evidence="regression passages bit-identical"):
     return f'[[same_numbers]]\ndigest = "{new}"\nas = "{old}"\nevidence = "{evidence}"\n'
 
 
+def _clear_caches():
+    """Every per-process cache that holds a numbers digest."""
+    from highfidelity.solver import table_cache
+    from reliability.study import keys
+
+    lineage.lineage.cache_clear()
+    keys._versions.cache_clear()
+    table_cache._process_versions.cache_clear()
+
+
 @pytest.fixture
-def lineage_file(tmp_path, monkeypatch):
-    """A lineage file of the test's own in place of the packaged one."""
+def lineage_file(tmp_path):
+    """A copy of the packaged lineage file in its place, for the test to change; the
+    caches that hold a numbers digest are cleared before and after (after the test's own
+    monkeypatches are undone)."""
     path = tmp_path / "solver_lineage.toml"
-    path.write_text("# test lineage\n")
-    monkeypatch.setattr(lineage, "_path", lambda: path)
-    lineage.lineage.cache_clear()
-    yield path
-    lineage.lineage.cache_clear()
+    path.write_text(lineage._path().read_text())
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(lineage, "_path", lambda: path)
+        _clear_caches()
+        yield path
+    _clear_caches()
 
 
 def test_the_packaged_lineage_reads_and_maps_this_solver_to_a_digest():
@@ -95,21 +108,16 @@ def test_a_study_made_by_a_solver_with_the_same_numbers_stays_done(lineage_file,
     """The committed default study under a changed solver digest: every stage that names
     the solver is stale; with the new digest recorded as giving the old numbers, the study
     is done again (its shipped datasets, too, are found as this solver's)."""
-    from reliability.study import keys
     from reliability.study.status import study_status
 
     study = ROOT / "examples/studies/default"
     real = highfidelity.solver_source_digest()
     assert study_status(study)["done"]
     monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: C)
-    keys._versions.cache_clear()
-    try:
-        st = study_status(study)
-        assert not st["done"] and st["stages"]["stale"] > 0
-        lineage_file.write_text(_entry(C, real))
-        lineage.lineage.cache_clear()
-        keys._versions.cache_clear()
-        st = study_status(study)
-        assert st["done"] and st["stages"]["stale"] == 0
-    finally:
-        keys._versions.cache_clear()
+    _clear_caches()
+    st = study_status(study)
+    assert not st["done"] and st["stages"]["stale"] > 0
+    lineage_file.write_text(lineage_file.read_text() + "\n" + _entry(C, real))
+    _clear_caches()
+    st = study_status(study)
+    assert st["done"] and st["stages"]["stale"] == 0

@@ -41,7 +41,7 @@ def built():
     """The CRH2's profile tables on the default turnout, as this process's solver has them."""
     v = resolve_vehicle("crh2")
     t = Turnout.default()
-    return t, v, table_cache.contact_tables(t, v)
+    return t, v, runner.contact_tables(t, v)
 
 
 def test_an_entry_gives_back_the_built_tables_and_the_same_passage(built, tmp_path, monkeypatch):
@@ -83,7 +83,7 @@ def no_build(*a, **k):
     raise SystemExit("built the tables instead of loading them")
 
 runner.build_contact_geometry = no_build
-cg = table_cache.contact_tables(Turnout.default(), resolve_vehicle("crh2"))
+cg = runner.contact_tables(Turnout.default(), resolve_vehicle("crh2"))
 print(len(cg.labels))
 """
 
@@ -112,7 +112,7 @@ def test_the_key_names_every_input_of_the_tables(built):
                 name(table_cache.entry_key(t, other_v, "profile")),
                 name(table_cache.entry_key(t, v, "cone"))}) == 4
     key = table_cache.entry_key(t, v, "profile")
-    assert key["solver_numbers_sha256"] and key["vehicle_sha256"] and "numpy" in key
+    assert key["solver_sources_sha256"] and key["vehicle_sha256"] and "numpy" in key
 
 
 def test_a_damaged_entry_is_removed_and_a_foreign_one_is_not_used(tmp_path, caplog):

@@ -1,4 +1,6 @@
-"""Bit-identity check of the solver before a restamp of the recorded solver digest.
+"""Bit-identity check of the solver before its new digest is recorded as giving the old
+numbers (``python -m highfidelity.digest --same-numbers-as OLD --bit-identical``,
+highfidelity/lineage.py) or the recorded digest is restamped.
 
 A change that moves solver code (a module moved, split or renamed, imports rewritten)
 changes :func:`highfidelity.solver_source_digest` without changing a number.  Before the

@@ -1,7 +1,9 @@
 """Benchmark of ``frog generate``: throughput on 1 and 2 local worker processes; prints JSON.
 
 For K = 1 and 2 it starts a ``LocalCluster`` of K single-threaded processes, warms every
-worker (solver built and numba kernels loaded, as after the first case of a real run),
+worker with one task of the nominal case as ``run_design`` sends it (solver built under
+the key the tasks use, numba kernels and the task's modules loaded: as after the first
+case of a real run; ``solver_builds`` reports any build left inside the timed run),
 then times :func:`highfidelity.runs.generate.run_design` over a small freight design with
 shortened passages (``SolverSettings(lead_start_m=-1, trail_end_m=0, history_length_m=1)``,
 ≈ 1–2 s a case; the production passages cost more, the per-case overhead does not).
@@ -9,7 +11,8 @@ shortened passages (``SolverSettings(lead_start_m=-1, trail_end_m=0, history_len
 Reported: cases per minute for K = 1, 2 and their ratio (target ≥ 1.8 on 2 cores); the
 solver time per case (``Passage.meta["wall_s"]``) and the per-case overhead beyond it —
 worker-seconds per case, ``K · elapsed / n − mean solver time`` (task dispatch, result
-transfer, durable part writes, consolidation); the cluster start and warm-up times; the
+transfer, durable part writes, consolidation); the CPU time of the driver process (client
+and, for a LocalCluster, the scheduler) per case; the cluster start and warm-up times; the
 load average at start and the solver's CPU share (CPU / wall time of the runs): other
 processes on the machine lower both and the 2-worker ratio with them.
 Run: ``python benchmarks/generate.py [--n 16]``.
@@ -29,14 +32,20 @@ from pathlib import Path
 SETTINGS = dict(lead_start_m=-1.0, trail_end_m=0.0, history_length_m=1.0)
 
 
-def _warm(vehicle: str, turnout_json: str, settings_json: str) -> float:
-    """Runs on a worker: build its cached solver and run the nominal case once."""
+def _warm(vehicle_json: str, turnout_json: str, settings_json: str) -> float:
+    """Runs on a worker: one task of the nominal case, as ``run_design`` sends it (the
+    vehicle as its definition's JSON: the key of the worker's solver cache), so the
+    solver is built and every module the task imports (the diagnostics' scipy.signal) is
+    loaded, as after the first case of a real run."""
+    from highfidelity.inputs import INPUT_NAMES
+    from highfidelity.runs.generate import run_case
     from highfidelity.vehicle.case import Case
-    from highfidelity.runs.generate import _worker_solver
+    from highfidelity.vehicle.model import Vehicle
 
     t0 = time.perf_counter()
-    solver, _ = _worker_solver(vehicle, turnout_json, settings_json)
-    solver.run(Case.nominal(vehicle))
+    case = Case.nominal(Vehicle.from_dict(json.loads(vehicle_json)))
+    run_case({"case_id": -1, **{n: getattr(case, n) for n in INPUT_NAMES}},
+             vehicle_json, turnout_json, settings_json)
     return time.perf_counter() - t0
 
 
@@ -45,8 +54,10 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
     from distributed import Client, LocalCluster
 
     from highfidelity.runs.generate import PARTS_DIR, run_design
+    from highfidelity.runs.design import design_vehicle, load_design
     from highfidelity.geometry.turnout import Turnout
 
+    vehicle_json = json.dumps(design_vehicle(load_design(design)[1]).to_dict(), sort_keys=True)
     turnout_json = json.dumps(Turnout.default().to_dict(), sort_keys=True)
     settings_json = json.dumps(dataclasses.asdict(settings), sort_keys=True)
     t0 = time.perf_counter()
@@ -55,12 +66,15 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
             Client(cluster) as client:
         t_start = time.perf_counter() - t0
         t1 = time.perf_counter()
-        client.run(_warm, "freight", turnout_json, settings_json)
+        client.run(_warm, vehicle_json, turnout_json, settings_json)
         t_warm = time.perf_counter() - t1
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         summary = run_design(design, out, scheduler=cluster.scheduler_address, settings=settings,
                              progress=False, command="benchmarks/generate.py")
         elapsed = time.perf_counter() - t2
+        # this process runs the client and (LocalCluster) the scheduler: its CPU is taken
+        # from the workers when they have every core
+        driver_cpu = time.process_time() - c2
     parts = [pq.read_table(p).to_pylist()[0] for p in (out / PARTS_DIR).glob("*.ok.parquet")]
     n = summary["n_ok"] + summary["n_failed"]
     solver_s = sum(p["wall_s"] for p in parts) / max(1, len(parts))
@@ -74,6 +88,9 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
         "solver_cpu_share": round(cpu_share, 3),
         "in_task_overhead_s_per_case": round(task_s - solver_s, 4),
         "overhead_s_per_case": round(k * elapsed / n - solver_s, 4),
+        "driver_cpu_s_per_case": round(driver_cpu / n, 4),
+        # solver builds inside the timed run (0: the warm-up built every worker's solver)
+        "solver_builds": sum(p["build_s"] > 0 for p in parts),
         "cluster_start_s": round(t_start, 3), "warm_up_s": round(t_warm, 3),
     }
 

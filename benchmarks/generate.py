@@ -1,6 +1,7 @@
 """Benchmark of ``frog generate``: throughput on 1 and 2 local worker processes; prints JSON.
 
-For K = 1 and 2 it starts a ``LocalCluster`` of K single-threaded processes, warms every
+For K = 1 and 2 it starts the local cluster of K single-threaded processes that ``frog
+generate --workers K`` starts (:func:`highfidelity.runs.generate.open_client`), warms every
 worker with one task of the nominal case as ``run_design`` sends it (solver built under
 the key the tasks use, numba kernels and the task's modules loaded: as after the first
 case of a real run; ``solver_builds`` reports any build left inside the timed run),
@@ -22,7 +23,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import logging
 import os
 import sys
 import tempfile
@@ -51,9 +51,8 @@ def _warm(vehicle_json: str, turnout_json: str, settings_json: str) -> float:
 
 def bench(k: int, design: Path, out: Path, settings) -> dict:
     import pyarrow.parquet as pq
-    from distributed import Client, LocalCluster
 
-    from highfidelity.runs.generate import PARTS_DIR, run_design
+    from highfidelity.runs.generate import PARTS_DIR, open_client, run_design
     from highfidelity.runs.design import design_vehicle, load_design
     from highfidelity.geometry.turnout import Turnout
 
@@ -61,15 +60,14 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
     turnout_json = json.dumps(Turnout.default().to_dict(), sort_keys=True)
     settings_json = json.dumps(dataclasses.asdict(settings), sort_keys=True)
     t0 = time.perf_counter()
-    with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+    # the local cluster `frog generate --workers K` starts (its Dask settings included)
+    with open_client(None, k) as (client, _k, _desc):
         t_start = time.perf_counter() - t0
         t1 = time.perf_counter()
         client.run(_warm, vehicle_json, turnout_json, settings_json)
         t_warm = time.perf_counter() - t1
         t2, c2 = time.perf_counter(), time.process_time()
-        summary = run_design(design, out, scheduler=cluster.scheduler_address, settings=settings,
+        summary = run_design(design, out, scheduler=client.scheduler.address, settings=settings,
                              progress=False, command="benchmarks/generate.py")
         elapsed = time.perf_counter() - t2
         # this process runs the client and (LocalCluster) the scheduler: its CPU is taken

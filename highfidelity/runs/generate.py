@@ -292,6 +292,27 @@ def _design_digest(df) -> str:
 
 
 # ========================================================================= the run ==
+#: Dask settings of the local clusters :func:`open_client` starts (an existing cluster
+#: keeps its own).  An idle local cluster of 2 workers with Dask's defaults used 18–21 %
+#: of a core (driver 7–9 %, each worker 5–6 %; 2026-12-21, docs/performance.md), taken
+#: from the solver when the workers hold every core; with these 3 %.  The profiler and
+#: tick values are those distributed's own cluster tests use
+#: (``distributed.utils_test.config_for_cluster_tests``).
+LOCAL_CLUSTER_CONFIG = {
+    # the statistical profiler samples every worker thread every 10 ms for the dashboard's
+    # profile page; a case is one numba call that holds the GIL, nothing to profile
+    "distributed.worker.profile.enabled": False,
+    # the event-loop health check (default every 20 ms in the scheduler, each nanny and
+    # worker) only warns of a blocked loop; a worker's loop is blocked for every passage
+    "distributed.admin.tick.interval": "500ms",
+    # psutil CPU/memory/network samples for the dashboard (default 500 ms)
+    "distributed.admin.system-monitor.interval": "2s",
+    # spill/pause/terminate checks of worker memory (default 100 ms); a case's memory is
+    # a few MB and grows over seconds, not milliseconds
+    "distributed.worker.memory.monitor-interval": "500ms",
+}
+
+
 def _default_workers() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -319,25 +340,57 @@ def open_client(scheduler: str | None, workers: int | None):
             client.close()
         return
     k = _default_workers() if workers is None else int(check_number("workers", workers, 1, 4096, integer=True))
+    import dask
+
     # The scheduler always serves HTTP (health, metrics; the dashboard when bokeh is
     # installed); a fixed port (8787) would collide with any other cluster on this host.
-    with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+    # LOCAL_CLUSTER_CONFIG: the scheduler and the nannies (in this process) read it when
+    # they are built, so it is set for that only (the rest of this process keeps its own
+    # Dask configuration); each nanny also hands it (``config=``, dotted keys: applied
+    # over the defaults) to every worker process it starts, a restarted one included.
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+                               config=dict(LOCAL_CLUSTER_CONFIG))
+    with cluster, Client(cluster) as client:
         from .worker_lifetime import DieWithDriver  # imports distributed: only here
 
         client.register_plugin(DieWithDriver(os.getpid()))
         yield client, k, f"local cluster of {k} processes"
 
 
+#: (the solver sources' (path, size, mtime) stats, their digest): this process's last
+#: :func:`highfidelity.solver_source_digest`, ≈ 0.5 s to compute (it parses 25 modules)
+#: and asked for by every run_design call (a study or an adaptive design makes many).
+_DIGEST_CACHE: list = []
+
+
+def _solver_digest() -> str:
+    """:func:`highfidelity.solver_source_digest`, recomputed only when a solver source's
+    size or modification time changed since this process last computed it."""
+    from .. import SOLVER_SOURCES, solver_source_digest
+
+    root = Path(__file__).parent.parent  # the highfidelity package
+    try:
+        stats = tuple((name, st.st_size, st.st_mtime_ns)
+                      for name in SOLVER_SOURCES for st in [(root / name).stat()])
+    except OSError:  # not plain files (a zipped install): no cache
+        return solver_source_digest()
+    if _DIGEST_CACHE and _DIGEST_CACHE[0] == stats:
+        return _DIGEST_CACHE[1]
+    digest = solver_source_digest()
+    _DIGEST_CACHE[:] = [stats, digest]
+    return digest
+
+
 def _run_info(design_path: Path, df, meta, turnout, settings, cycle_floor_mpa: float) -> dict[str, Any]:
-    from .. import __version__, solver_source_digest
+    from .. import __version__
 
     return {
         "format": RUN_FORMAT, "design_file": str(design_path), "design_digest": _design_digest(df),
         "vehicle": meta["vehicle"], "vehicle_sha256": meta["vehicle_sha256"],
         "n_design": int(len(df)), "solver_version": __version__,
-        "solver_source_sha256": solver_source_digest(),
+        "solver_source_sha256": _solver_digest(),
         "turnout": turnout.to_dict(), "settings": _settings_dict(settings),
         "cycle_floor_mpa": cycle_floor_mpa,
     }

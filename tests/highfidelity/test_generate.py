@@ -267,3 +267,53 @@ def test_settings_file(tmp_path):
     p.write_text("lead_start_m = \n")
     with pytest.raises(ParameterError, match="not valid TOML"):
         load_settings(p)
+
+
+def test_solver_digest_is_computed_once_per_unchanged_sources(monkeypatch):
+    """run_design asks for the solver's digest on every call (≈ 0.5 s: 25 modules parsed);
+    the run machinery keeps it while the sources' sizes and mtimes are unchanged.  The
+    reference is highfidelity.solver_source_digest itself, called fresh."""
+    import highfidelity
+    from highfidelity.runs import generate as g
+
+    truth = highfidelity.solver_source_digest()
+    calls = []
+    monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: calls.append(1) or truth)
+    monkeypatch.setattr(g, "_DIGEST_CACHE", [])
+    assert g._solver_digest() == truth and g._solver_digest() == truth and len(calls) == 1
+    # a source whose stat changed (an edit) is digested again
+    stats, digest = g._DIGEST_CACHE
+    g._DIGEST_CACHE[:] = [stats[:-1] + ((stats[-1][0], stats[-1][1] + 1, stats[-1][2]),), digest]
+    assert g._solver_digest() == truth and len(calls) == 2
+    assert g._DIGEST_CACHE[0] == stats
+
+
+def test_local_cluster_runs_with_its_dask_settings():
+    """open_client's local workers run with LOCAL_CLUSTER_CONFIG (the idle cluster's
+    profiler, tick and monitors cost a fifth of a core: docs/performance.md), also a
+    worker the nanny restarts (as after a worker killed mid-case); this process's own
+    Dask configuration is left as it was."""
+    import distributed  # noqa: F401 - registers its configuration's defaults
+
+    from highfidelity.runs.generate import LOCAL_CLUSTER_CONFIG, open_client
+
+    other = "distributed.worker.memory.target"  # a default the settings leave alone
+    keys = [*sorted(LOCAL_CLUSTER_CONFIG), other]
+
+    def worker_config(keys=keys):
+        import dask
+
+        return {k: dask.config.get(k) for k in keys}
+
+    before = worker_config()
+    want = {**LOCAL_CLUSTER_CONFIG, other: before[other]}
+    assert before != want  # the test can fail
+
+    with open_client(None, 1) as (client, k, _desc):
+        assert k == 1
+        assert worker_config() == before
+        assert list(client.run(worker_config).values()) == [want]
+        client.restart()  # the nanny starts a new worker process
+        assert list(client.run(worker_config).values()) == [want]
+        # the scheduler (in this process) read its tick interval when it was built
+        assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler._tick_interval) == 0.5

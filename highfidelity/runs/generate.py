@@ -601,7 +601,12 @@ def run_design(design_path: str | Path, out_dir: str | Path, *, scheduler: str |
                                  "dataset cannot be retried in place, use a new --out")
 
     done = set(ok) | (set() if retry_failed else set(failed))
-    todo = df[~df["case_id"].isin(done)].sort_values("case_id")
+    # Longest passages first, so the run does not end on one worker finishing a long case
+    # while the others idle (longest-processing-time-first order).  Assumption: a case's
+    # cost is its number of time steps, the fixed passage length over speed · dt (exactly
+    # ∝ 1 / speed_kmh for one design's settings; solver wall time correlates 0.96 with it,
+    # 2026-12-21).  Dask runs the tasks in submission order; the order changes no result.
+    todo = df[~df["case_id"].isin(done)].sort_values(["speed_kmh", "case_id"], kind="stable")
     summary["n_skipped"] = len(done)
     n_workers, cluster_desc, wall_rows = 0, None, []
     t_loop = time.perf_counter()

@@ -317,3 +317,28 @@ def test_local_cluster_runs_with_its_dask_settings():
         assert list(client.run(worker_config).values()) == [want]
         # the scheduler (in this process) read its tick interval when it was built
         assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler._tick_interval) == 0.5
+
+
+def test_cases_are_submitted_longest_passage_first(tmp_path, inprocess_scheduler, monkeypatch):
+    """A passage's cost is its number of steps, ∝ 1 / speed_kmh: run_design submits the
+    slowest cases first (so a run does not end on one long case while the other workers
+    idle).  The tasks here only record the order they ran in (one worker thread runs them
+    in submission order) and raise, so no solver runs and nothing is written."""
+    from highfidelity.runs import generate as g
+    from highfidelity.runs.design import load_design
+
+    design = save_design(make_design("freight", 8, seed=4), tmp_path / "d.parquet")
+    log = tmp_path / "order.txt"
+
+    def record(case, *args, **kwargs):
+        with open(log, "a") as f:
+            f.write(f"{case['case_id']}\n")
+        raise RuntimeError("recorded")
+
+    monkeypatch.setattr(g, "run_case", record)
+    s = run_design(design, tmp_path / "out", scheduler=inprocess_scheduler, settings=SHORT, progress=False)
+    assert not s["complete"] and len(s["errors"]) == 9 and not _part_ids(tmp_path / "out")
+    seen = list(dict.fromkeys(int(x) for x in log.read_text().split()))  # first run of each task
+    df, _ = load_design(design)
+    want = list(df.sort_values(["speed_kmh", "case_id"])["case_id"])
+    assert seen == want and want != sorted(want)

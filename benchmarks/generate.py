@@ -13,7 +13,9 @@ Reported: cases per minute for K = 1, 2 and their ratio (target ≥ 1.8 on 2 cor
 solver time per case (``Passage.meta["wall_s"]``) and the per-case overhead beyond it —
 worker-seconds per case, ``K · elapsed / n − mean solver time`` (task dispatch, result
 transfer, durable part writes, consolidation); the CPU time of the driver process (client
-and, for a LocalCluster, the scheduler) per case; the cluster start and warm-up times; the
+and, for a LocalCluster, the scheduler) per case and the CPU time of driver and workers
+beyond the solver runs' per case (``machinery_cpu_s_per_case``: the figure least changed by
+other load on the machine); the cluster start and warm-up times; the
 load average at start and the solver's CPU share (CPU / wall time of the runs): other
 processes on the machine lower both and the 2-worker ratio with them.
 Run: ``python benchmarks/generate.py [--n 16]``.
@@ -49,7 +51,13 @@ def _warm(vehicle_json: str, turnout_json: str, settings_json: str) -> float:
     return time.perf_counter() - t0
 
 
+def _cpu(processes) -> float:
+    """User + system CPU seconds of ``processes`` (psutil) so far."""
+    return sum(sum(p.cpu_times()[:2]) for p in processes)
+
+
 def bench(k: int, design: Path, out: Path, settings) -> dict:
+    import psutil
     import pyarrow.parquet as pq
 
     from highfidelity.runs.generate import PARTS_DIR, open_client, run_design
@@ -66,13 +74,16 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
         t1 = time.perf_counter()
         client.run(_warm, vehicle_json, turnout_json, settings_json)
         t_warm = time.perf_counter() - t1
+        workers = psutil.Process().children(recursive=True)  # the worker processes
+        w0 = _cpu(workers)
         t2, c2 = time.perf_counter(), time.process_time()
         summary = run_design(design, out, scheduler=client.scheduler.address, settings=settings,
                              progress=False, command="benchmarks/generate.py")
         elapsed = time.perf_counter() - t2
-        # this process runs the client and (LocalCluster) the scheduler: its CPU is taken
-        # from the workers when they have every core
+        # this process runs the client and (LocalCluster) the scheduler and nannies: its
+        # CPU is taken from the workers when they have every core
         driver_cpu = time.process_time() - c2
+        workers_cpu = _cpu(workers) - w0
     parts = [pq.read_table(p).to_pylist()[0] for p in (out / PARTS_DIR).glob("*.ok.parquet")]
     n = summary["n_ok"] + summary["n_failed"]
     solver_s = sum(p["wall_s"] for p in parts) / max(1, len(parts))
@@ -87,6 +98,10 @@ def bench(k: int, design: Path, out: Path, settings) -> dict:
         "in_task_overhead_s_per_case": round(task_s - solver_s, 4),
         "overhead_s_per_case": round(k * elapsed / n - solver_s, 4),
         "driver_cpu_s_per_case": round(driver_cpu / n, 4),
+        # CPU seconds of the driver and the workers beyond the solver runs' own (cpu_s of
+        # the parts), per case: what the run machinery costs, little changed by other
+        # processes on the machine (elapsed-time figures are)
+        "machinery_cpu_s_per_case": round((driver_cpu + workers_cpu - sum(p["cpu_s"] for p in parts)) / n, 4),
         # solver builds inside the timed run (0: the warm-up built every worker's solver)
         "solver_builds": sum(p["build_s"] > 0 for p in parts),
         "cluster_start_s": round(t_start, 3), "warm_up_s": round(t_warm, 3),

@@ -359,9 +359,10 @@ def open_client(scheduler: str | None, workers: int | None):
         yield client, k, f"local cluster of {k} processes"
 
 
-#: (the solver sources' (path, size, mtime) stats, their digest): this process's last
-#: :func:`highfidelity.solver_source_digest`, ≈ 0.5 s to compute (it parses 25 modules)
-#: and asked for by every run_design call (a study or an adaptive design makes many).
+#: [(the solver sources' (name, size, mtime) stats, the digest function), the digest]:
+#: this process's last :func:`highfidelity.solver_source_digest`, ≈ 0.5 s to compute (it
+#: parses 25 modules) and asked for by every run_design call (a study or an adaptive
+#: design makes many).
 _DIGEST_CACHE: list = []
 
 
@@ -376,10 +377,12 @@ def _solver_digest() -> str:
                       for name in SOLVER_SOURCES for st in [(root / name).stat()])
     except OSError:  # not plain files (a zipped install): no cache
         return solver_source_digest()
-    if _DIGEST_CACHE and _DIGEST_CACHE[0] == stats:
+    # keyed by the function too: a test that stands in another solver's digest is obeyed
+    key = (stats, solver_source_digest)
+    if _DIGEST_CACHE and _DIGEST_CACHE[0] == key:
         return _DIGEST_CACHE[1]
     digest = solver_source_digest()
-    _DIGEST_CACHE[:] = [stats, digest]
+    _DIGEST_CACHE[:] = [key, digest]
     return digest
 
 

@@ -282,10 +282,13 @@ def test_solver_digest_is_computed_once_per_unchanged_sources(monkeypatch):
     monkeypatch.setattr(g, "_DIGEST_CACHE", [])
     assert g._solver_digest() == truth and g._solver_digest() == truth and len(calls) == 1
     # a source whose stat changed (an edit) is digested again
-    stats, digest = g._DIGEST_CACHE
-    g._DIGEST_CACHE[:] = [stats[:-1] + ((stats[-1][0], stats[-1][1] + 1, stats[-1][2]),), digest]
+    (stats, fn), digest = g._DIGEST_CACHE
+    g._DIGEST_CACHE[:] = [(stats[:-1] + ((stats[-1][0], stats[-1][1] + 1, stats[-1][2]),), fn), digest]
     assert g._solver_digest() == truth and len(calls) == 2
-    assert g._DIGEST_CACHE[0] == stats
+    assert g._DIGEST_CACHE[0] == (stats, fn)
+    # another digest function (a test standing in another solver) is obeyed at once
+    monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: "0" * 64)
+    assert g._solver_digest() == "0" * 64
 
 
 def test_local_cluster_runs_with_its_dask_settings():

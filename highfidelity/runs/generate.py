@@ -5,7 +5,9 @@
 
 * **Cluster.**  No scheduler → a ``LocalCluster`` of ``workers`` processes (default one
   per core) with one thread each (the solver is a serial numba loop; the nanny pins
-  OMP/MKL/OpenBLAS to one thread); ``scheduler="tcp://host:port"`` → an existing cluster.
+  OMP/MKL/OpenBLAS to one thread) and Dask's housekeeping slowed (:data:`LOCAL_CLUSTER_CONFIG`);
+  ``scheduler="tcp://host:port"`` → an existing cluster.  Cases are submitted longest
+  passage (lowest speed) first.
 * **Build once.**  Every case is a small task (a case dict in, a row dict out).  A worker
   process keeps the compiled :class:`~highfidelity.solver.runner.Solver` in a module-level
   cache keyed by (vehicle definition, turnout, settings), so it builds the track model and
@@ -59,7 +61,7 @@ from .dataset import (DIAGNOSTIC_COLUMNS, MANIFEST_FILE, atomic_write_text, load
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_design", "run_case", "cached_solver", "load_settings", "open_client",
+__all__ = ["run_design", "run_case", "cached_solver", "load_settings", "open_client", "LOCAL_CLUSTER_CONFIG",
            "PARTS_DIR", "RUN_FILE", "TASK_RETRIES"]
 
 PARTS_DIR = "parts"

@@ -202,6 +202,13 @@ def _rules(model, veh: Vehicle, x_life) -> dict:
 START_OFFSET = 0
 
 
+def _sobol_fits(n: int, seed: int, n_pool: int) -> bool:
+    """Whether seed's aligned block of n − 1 pool points (from 64·seed) lies in the pool:
+    with 512 points, seed 4 (from 256) holds at most 257 runs, so its 280-run Sobol' subset
+    does not exist and is skipped (the summary counts the seeds of every entry)."""
+    return START_OFFSET + 64 * seed + n - 1 <= n_pool - 1
+
+
 def _sobol_rows(n: int, seed: int, n_pool: int) -> np.ndarray:
     start = START_OFFSET + 64 * seed
     if start + n - 1 > n_pool - 1:
@@ -225,6 +232,9 @@ def _split(veh: "Vehicle", rows, seed: int):
 # ----------------------------------------------------------------------- the designs --
 def replay_sobol(veh, seed, sizes, config, k, x_life, emit):
     for n in sizes:
+        if not _sobol_fits(n, seed, len(veh.ids)):
+            log.info("sobol n=%d seed %d: skipped (the block runs past the pool)", n, seed)
+            continue
         rows = _sobol_rows(n, seed, len(veh.ids))
         fit_i, cal_i = _split(veh, rows, seed)
         model = _fit(veh, rows[fit_i], rows[cal_i], config, k, seed)
@@ -414,7 +424,8 @@ def main(argv=None) -> int:
             for d in ("adaptive", "sobol", "full"):
                 if d not in designs:
                     continue
-                want = [512 + 1] if d == "full" else sizes
+                want = ([512 + 1] if d == "full" else
+                        [n for n in sizes if d != "sobol" or _sobol_fits(n, seed, len(veh.ids))])
                 have = [done.get((v, d, n, seed, setup)) for n in want]
                 if all(h is not None for h in have):
                     rows.extend(have)

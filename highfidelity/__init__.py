@@ -45,11 +45,38 @@ SOLVER_SOURCES = (
 )
 
 
+def solver_sources_bytes_digest() -> str:
+    """SHA-256 (hex) over the raw bytes of :data:`SOLVER_SOURCES` (milliseconds): stricter
+    than :func:`solver_source_digest` (a comment edited is another value); the key of its
+    memo and of the contact-table cache (:mod:`highfidelity.solver.table_cache`)."""
+    import hashlib
+    from importlib import resources
+
+    h = hashlib.sha256()
+    root = resources.files(__name__)
+    for name in SOLVER_SOURCES:
+        h.update(name.encode() + b"\0" + root.joinpath(name).read_bytes())
+    return h.hexdigest()
+
+
+#: solver_sources_bytes_digest() → solver_source_digest() of this process (the syntax
+#: trees take ≈ 0.5–1.6 s to dump, and every run_design, study stage and table key asks).
+_SOURCE_DIGESTS: dict[str, str] = {}
+
+
 def solver_source_digest() -> str:
     """SHA-256 (hex) over the solver's sources and data files (:data:`SOLVER_SOURCES`), in
-    that order; computed on call (no work at import).  A Python module enters as its
-    syntax tree without docstrings (comments and docstrings do not change the numbers, so
+    that order; computed on call (no work at import), again only when a source's bytes
+    changed since this process last computed it.  A Python module enters as its syntax
+    tree without docstrings (comments and docstrings do not change the numbers, so
     editing them does not orphan the shipped data); a data file as its bytes."""
+    key = solver_sources_bytes_digest()
+    if key not in _SOURCE_DIGESTS:
+        _SOURCE_DIGESTS[key] = _syntax_digest()
+    return _SOURCE_DIGESTS[key]
+
+
+def _syntax_digest() -> str:
     import ast
     import hashlib
     from importlib import resources

@@ -34,7 +34,7 @@ from pathlib import Path
 from .params import ParameterError
 
 __all__ = ["LINEAGE_FILE", "lineage", "numbers_digest", "current_numbers_digest", "same_numbers",
-           "add_entry"]
+           "records_agree", "add_entry"]
 
 #: The lineage file, in the package's data.
 LINEAGE_FILE = "data/solver_lineage.toml"
@@ -101,6 +101,19 @@ def same_numbers(a: str | None, b: str | None) -> bool:
     """Whether solvers of digests ``a`` and ``b`` give the same passages (equal digests, or
     both lead to the same earlier one)."""
     return a == b or (a is not None and b is not None and numbers_digest(a) == numbers_digest(b))
+
+
+def records_agree(key: str, a, b) -> bool:
+    """Whether two artifacts' recorded values of ``key`` agree: the solver digest
+    (``solver_source_sha256``) by :func:`same_numbers`, any other value as canonical JSON
+    (what a resumed run, merged runs and a train/test pair must share)."""
+    import json
+
+    from .checksums import SOLVER_DIGEST_KEY
+
+    if key == SOLVER_DIGEST_KEY:
+        return same_numbers(a, b)
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
 def add_entry(old: str, evidence: str, *, new: str | None = None) -> str:

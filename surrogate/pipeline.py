@@ -112,11 +112,10 @@ def _check_pair(train, test) -> None:
             test.sections_m, train.sections_m, rtol=0, atol=1e-6):
         raise ParameterError("train-surrogate: test and training datasets have different "
                              f"output sections ({test.sections_m.size} vs {train.sections_m.size})")
-    from highfidelity.lineage import same_numbers
+    from highfidelity.lineage import records_agree
 
     for key in ("solver_version", "solver_source_sha256"):
-        a, b = train.manifest.get(key), test.manifest.get(key)
-        if a != b and not (key == "solver_source_sha256" and same_numbers(a, b)):
+        if not records_agree(key, train.manifest.get(key), test.manifest.get(key)):
             raise ParameterError(
                 f"train-surrogate: the test dataset was made by another solver than the training "
                 f"data ({key} {test.manifest.get(key)!r} vs {train.manifest.get(key)!r}); "

@@ -361,41 +361,14 @@ def open_client(scheduler: str | None, workers: int | None):
         yield client, k, f"local cluster of {k} processes"
 
 
-#: [(the solver sources' (name, size, mtime) stats, the digest function), the digest]:
-#: this process's last :func:`highfidelity.solver_source_digest`, ≈ 0.5 s to compute (it
-#: parses 25 modules) and asked for by every run_design call (a study or an adaptive
-#: design makes many).
-_DIGEST_CACHE: list = []
-
-
-def _solver_digest() -> str:
-    """:func:`highfidelity.solver_source_digest`, recomputed only when a solver source's
-    size or modification time changed since this process last computed it."""
-    from .. import SOLVER_SOURCES, solver_source_digest
-
-    root = Path(__file__).parent.parent  # the highfidelity package
-    try:
-        stats = tuple((name, st.st_size, st.st_mtime_ns)
-                      for name in SOLVER_SOURCES for st in [(root / name).stat()])
-    except OSError:  # not plain files (a zipped install): no cache
-        return solver_source_digest()
-    # keyed by the function too: a test that stands in another solver's digest is obeyed
-    key = (stats, solver_source_digest)
-    if _DIGEST_CACHE and _DIGEST_CACHE[0] == key:
-        return _DIGEST_CACHE[1]
-    digest = solver_source_digest()
-    _DIGEST_CACHE[:] = [key, digest]
-    return digest
-
-
 def _run_info(design_path: Path, df, meta, turnout, settings, cycle_floor_mpa: float) -> dict[str, Any]:
-    from .. import __version__
+    from .. import __version__, solver_source_digest
 
     return {
         "format": RUN_FORMAT, "design_file": str(design_path), "design_digest": _design_digest(df),
         "vehicle": meta["vehicle"], "vehicle_sha256": meta["vehicle_sha256"],
         "n_design": int(len(df)), "solver_version": __version__,
-        "solver_source_sha256": _solver_digest(),
+        "solver_source_sha256": solver_source_digest(),
         "turnout": turnout.to_dict(), "settings": _settings_dict(settings),
         "cycle_floor_mpa": cycle_floor_mpa,
     }
@@ -409,13 +382,11 @@ def _check_run_file(out: Path, info: dict[str, Any]) -> dict[str, Any]:
             old = json.loads(path.read_text())
         except ValueError:
             raise ParameterError(f"{path}: not valid JSON (damaged); use a new --out") from None
-        from ..lineage import same_numbers
+        from ..lineage import records_agree
 
         for key in ("format", "design_digest", "vehicle", "vehicle_sha256", "solver_version",
                     "solver_source_sha256", "turnout", "settings", "cycle_floor_mpa"):
-            if key == "solver_source_sha256" and same_numbers(old.get(key), info[key]):
-                continue  # a solver with the same numbers (highfidelity/lineage.py)
-            if json.dumps(old.get(key), sort_keys=True) != json.dumps(info[key], sort_keys=True):
+            if not records_agree(key, old.get(key), info[key]):
                 raise ParameterError(
                     f"out {out}: holds a run with a different {key} than this one; "
                     "rerun with the original design and settings, or use a new --out")

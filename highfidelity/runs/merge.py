@@ -24,7 +24,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..lineage import same_numbers
+from ..lineage import records_agree
 from ..params import ParameterError
 from .dataset import CASES_FILE, FAILURES_FILE, Dataset, load_dataset, sha256_file, write_dataset
 from .generate import _timing  # the run manifest's timing block, as generate writes it
@@ -64,10 +64,8 @@ def merge_datasets(directories: Sequence[str | Path], design_path: str | Path,
     datasets = [load_dataset(d) for d in directories]
     first = datasets[0].manifest
     for ds in datasets[1:]:
-        for key in SHARED_KEYS:
-            if key == "solver_source_sha256" and same_numbers(ds.manifest.get(key), first.get(key)):
-                continue  # solvers with the same numbers (highfidelity/lineage.py)
-            if json.dumps(ds.manifest.get(key), sort_keys=True) != json.dumps(first.get(key), sort_keys=True):
+        for key in SHARED_KEYS:  # the solver digest by its numbers (highfidelity/lineage.py)
+            if not records_agree(key, ds.manifest.get(key), first.get(key)):
                 raise ParameterError(f"merge: {ds.path} differs from {datasets[0].path} in {key}; "
                                      "only runs of one solver, vehicle, turnout and settings merge")
     rows: list[dict] = []

@@ -52,7 +52,6 @@ import os
 import sys
 import tempfile
 import time
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -99,15 +98,11 @@ def _process_versions() -> dict[str, str]:
     import numpy
     import scipy
 
-    from .. import SOLVER_SOURCES
+    from .. import solver_sources_bytes_digest
 
-    # the raw bytes, not solver_source_digest()'s syntax trees (1.6 s a process, against
-    # milliseconds): stricter — a comment edited is a new entry, built once
-    h = hashlib.sha256()
-    root = resources.files("highfidelity")
-    for name in SOLVER_SOURCES:
-        h.update(name.encode() + b"\0" + root.joinpath(name).read_bytes())
-    return {"solver_sources_sha256": h.hexdigest(),
+    # the raw bytes, not solver_source_digest()'s syntax trees: stricter — a comment
+    # edited is a new entry, built once
+    return {"solver_sources_sha256": solver_sources_bytes_digest(),
             "python": ".".join(map(str, sys.version_info[:2])),
             "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
 

@@ -271,24 +271,19 @@ def test_settings_file(tmp_path):
 
 def test_solver_digest_is_computed_once_per_unchanged_sources(monkeypatch):
     """run_design asks for the solver's digest on every call (≈ 0.5 s: 25 modules parsed);
-    the run machinery keeps it while the sources' sizes and mtimes are unchanged.  The
-    reference is highfidelity.solver_source_digest itself, called fresh."""
+    highfidelity.solver_source_digest keeps it while the sources' bytes are unchanged.  The
+    reference is the syntax-tree digest itself, called fresh."""
     import highfidelity
-    from highfidelity.runs import generate as g
 
-    truth = highfidelity.solver_source_digest()
+    truth = highfidelity._syntax_digest()
     calls = []
-    monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: calls.append(1) or truth)
-    monkeypatch.setattr(g, "_DIGEST_CACHE", [])
-    assert g._solver_digest() == truth and g._solver_digest() == truth and len(calls) == 1
-    # a source whose stat changed (an edit) is digested again
-    (stats, fn), digest = g._DIGEST_CACHE
-    g._DIGEST_CACHE[:] = [(stats[:-1] + ((stats[-1][0], stats[-1][1] + 1, stats[-1][2]),), fn), digest]
-    assert g._solver_digest() == truth and len(calls) == 2
-    assert g._DIGEST_CACHE[0] == (stats, fn)
-    # another digest function (a test standing in another solver) is obeyed at once
-    monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: "0" * 64)
-    assert g._solver_digest() == "0" * 64
+    monkeypatch.setattr(highfidelity, "_syntax_digest", lambda: calls.append(1) or truth)
+    monkeypatch.setattr(highfidelity, "_SOURCE_DIGESTS", {})
+    assert highfidelity.solver_source_digest() == truth
+    assert highfidelity.solver_source_digest() == truth and len(calls) == 1
+    # a source whose bytes changed (an edit) is digested again
+    monkeypatch.setattr(highfidelity, "solver_sources_bytes_digest", lambda: "e" * 64)
+    assert highfidelity.solver_source_digest() == truth and len(calls) == 2
 
 
 def test_local_cluster_runs_with_its_dask_settings():

@@ -13,7 +13,13 @@ and load from the disk cache a fresh process uses).  Unless ``--no-compile``, al
 cache (compilation) and in a second process that finds the cache (start-up), for the
 default configuration.  The load average is printed with the figures.
 
-Run: ``python benchmarks/solver.py [--repeat N] [--no-compile] [--no-phases]``.
+``--candidate JSON`` (SolverSettings fields) times a third configuration in the same
+alternation — a candidate for the fast default, e.g. issue 21's quasi-static rotations
+``'{"track_integrator": "imex-qsr", "max_dt_s": 5e-5, "tangential_every": 2}'`` — with its
+ratio to the reference and its deviation (no phase breakdown for it).
+
+Run: ``python benchmarks/solver.py [--repeat N] [--no-compile] [--no-phases]
+[--candidate JSON]``.
 """
 from __future__ import annotations
 
@@ -103,7 +109,10 @@ def main() -> None:
                     help="skip the empty-cache and second-process children")
     ap.add_argument("--no-phases", action="store_true", help="skip the phase breakdown")
     ap.add_argument("--vehicles", default="passenger,freight")
+    ap.add_argument("--candidate", default=None,
+                    help="JSON: SolverSettings fields of a third configuration to time")
     args = ap.parse_args()
+    candidate = json.loads(args.candidate) if args.candidate else None
     # an empty contact-table cache of this run's own: the first solver build builds the
     # tables (measured), a second solver and the child processes load them
     tables_dir = tempfile.TemporaryDirectory(prefix="frog-bench-tables-")
@@ -123,6 +132,8 @@ def main() -> None:
         t1 = time.perf_counter()
         solvers["fast"] = Solver(veh, turnout, SolverSettings())  # shares the tables
         t2 = time.perf_counter()
+        if candidate is not None:
+            solvers["candidate"] = Solver(veh, turnout, SolverSettings(**candidate))
         tables = _table_cache(solvers["fast"], turnout)
         tables.update(first_build_s=round(t1 - t0, 3), second_build_s=round(t2 - t1, 3))
         for s in solvers.values():
@@ -137,7 +148,7 @@ def main() -> None:
         if not args.no_phases:
             from solver_phases import phase_breakdown
 
-            phases = {k: phase_breakdown(s, case) for k, s in solvers.items()}
+            phases = {k: phase_breakdown(s, case) for k, s in solvers.items() if k != "candidate"}
         dev = passage_deviation(runs["fast"][-1]["passage"], runs["reference"][-1]["passage"])
         result["vehicles"][veh] = {
             "speed_kmh": case.speed_kmh,
@@ -149,6 +160,15 @@ def main() -> None:
             "deviation_fast_vs_reference": {k: round(v, 5) for k, v in dev.items()},
             "contact_tables": tables,
         }
+        if candidate is not None:
+            cr = [c["loop_cpu_s"] / r["loop_cpu_s"] for c, r in zip(runs["candidate"], runs["reference"])]
+            cdev = passage_deviation(runs["candidate"][-1]["passage"], runs["reference"][-1]["passage"])
+            result["vehicles"][veh]["candidate"] = {
+                "settings": candidate, **_config(solvers["candidate"], runs["candidate"], None),
+                "ratio_loop_cpu_candidate_over_reference": [round(r, 3) for r in cr],
+                "ratio_loop_cpu_median": round(statistics.median(cr), 3),
+                "deviation_candidate_vs_reference": {k: round(v, 5) for k, v in cdev.items()},
+            }
     if not args.no_compile:
         with tempfile.TemporaryDirectory() as cache:
             for veh in args.vehicles.split(","):

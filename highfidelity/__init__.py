@@ -38,6 +38,7 @@ SOLVER_SOURCES = (
     "contact/arrays.py", "contact/cone.py", "contact/fastsim.py", "contact/hertz.py",
     "contact/kalker.py", "contact/tables.py",
     "solver/contact_kernel.py", "solver/integrator.py", "solver/kernel_arrays.py",
+    "solver/track_kernels.py",
     "solver/numerics.py",
     "solver/passage.py", "solver/runner.py", "solver/settings.py",
     "data/chn60_outline.csv", "data/kalker_coefficients.csv",

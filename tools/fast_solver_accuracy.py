@@ -23,20 +23,28 @@ def main() -> int:
     ap.add_argument("--vehicles", default="passenger,freight")
     ap.add_argument("--n", type=int, default=32, help="random cases per vehicle (≤ 32)")
     ap.add_argument("--out", default=None, help="also write the JSON here")
+    ap.add_argument("--fast-settings", default="{}",
+                    help="JSON: SolverSettings fields for the compared configuration instead of "
+                         "the defaults (a candidate, e.g. '{\"track_integrator\": \"imex-qsr\"}')")
     args = ap.parse_args()
+    candidate = json.loads(args.fast_settings)
     from highfidelity.geometry.turnout import Turnout
     from highfidelity.solver.accuracy import ACCURACY_GOAL, passage_deviation, within_goal
     from highfidelity.solver.runner import SimulationError, SolverSettings, simulate
     from tests.highfidelity.test_fast_solver import random_cases
+    from highfidelity.vehicle.presets import canonical_name
     from tools.passage_regression import regression_runs
+
+    # the vehicles as the cases name them (an alias such as passenger → crh2)
+    vehicles = [canonical_name(v) or v for v in args.vehicles.split(",")]
 
     turnout = Turnout.default()
     rows = []
     cases = [(name, case, s) for name, (case, s) in regression_runs(reference=True).items()]
-    for veh in args.vehicles.split(","):
+    for veh in vehicles:
         cases += [(f"{veh}_random_{i:02d}", c, None) for i, c in enumerate(random_cases(veh)[:args.n])]
     for name, case, ref_settings in cases:
-        if case.vehicle not in args.vehicles.split(","):
+        if case.vehicle not in vehicles:
             continue
         extra = {} if ref_settings is None else {"contact_model": ref_settings.contact_model}
         row = {"case": name, "vehicle": case.vehicle, "inputs": case.inputs()}
@@ -48,7 +56,7 @@ def main() -> int:
             row["reference_error"] = str(exc)
         try:
             t = time.thread_time()
-            fast = simulate(case, turnout, SolverSettings(**extra))
+            fast = simulate(case, turnout, SolverSettings(**{**candidate, **extra}))
             row["fast_cpu_s"] = round(time.thread_time() - t, 3)
         except SimulationError as exc:
             row["fast_error"] = str(exc)
@@ -62,11 +70,11 @@ def main() -> int:
         print(json.dumps(row), file=sys.stderr, flush=True)
         rows.append(row)
     worst = {}
-    for veh in args.vehicles.split(","):
+    for veh in vehicles:
         ok = [r for r in rows if r["vehicle"] == veh and "deviation" in r]
         worst[veh] = {k: max((abs(r["deviation"][k]), r["case"]) for r in ok)
                       for k in ok[0]["deviation"]} if ok else {}
-    out = {"goal": ACCURACY_GOAL, "n_cases": len(rows),
+    out = {"goal": ACCURACY_GOAL, "fast_settings": candidate, "n_cases": len(rows),
            "all_within_goal": all(r.get("within_goal", False) for r in rows),
            "worst": worst, "rows": rows}
     text = json.dumps(out, indent=1)

@@ -509,6 +509,36 @@ class PointRailGeometry:
         _GRIDS[key] = out
         return out
 
+    def grid_key(self) -> str:
+        """The key of this geometry's section grid (every field's value, SHA-256)."""
+        return self._grid_key()
+
+    def grid_arrays(self) -> dict[str, dict[str, np.ndarray]]:
+        """The section grid as arrays (per field the piecewise cubic's coefficients ``c``
+        and breakpoints ``x``), computed if needed: what :meth:`adopt_grid_arrays` takes
+        back, e.g. in another process from a disk cache
+        (:mod:`highfidelity.solver.table_cache`)."""
+        return {f: {"c": pp.c, "x": pp.x} for f, pp in self._grid.items()}
+
+    def adopt_grid_arrays(self, arrays: dict[str, dict[str, np.ndarray]]) -> None:
+        """Take a section grid of :meth:`grid_arrays` (of a geometry with this one's
+        values) into this process's memo instead of computing it: the same coefficients,
+        so the same sections to the last bit."""
+        from scipy.interpolate import PPoly
+
+        if set(arrays) != set(SECTION_FIELDS):
+            raise ValueError("a section grid needs every section field")
+        key = self._grid_key()
+        if key not in _GRIDS:
+            if len(_GRIDS) >= 8:
+                _GRIDS.pop(next(iter(_GRIDS)))
+            _GRIDS[key] = {f: PPoly(arrays[f]["c"], arrays[f]["x"], extrapolate=False)
+                           for f in SECTION_FIELDS}
+
+    def has_grid(self) -> bool:
+        """Whether this process holds the section grid already (computed or adopted)."""
+        return self._grid_key() in _GRIDS
+
     def sections_along(self, x_m) -> dict[str, np.ndarray]:
         """Section properties at many stations, vectorised.
 

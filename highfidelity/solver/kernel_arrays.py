@@ -1,4 +1,4 @@
-"""The track matrices as the time loop reads them (:class:`.integrator.TrackArrays`): the
+"""The track matrices as the time loop reads them (:class:`.track_kernels.TrackArrays`): the
 kernel's DOF numbering and the layouts of the stiffness, damping and IMEX operator.
 
 Two numberings, one per loop:
@@ -15,7 +15,7 @@ Two numberings, one per loop:
   which the kernel streams without index arrays; everything else (the springs to
   baseplates and between rails, the baseplates' own rows) is a short list of rows.
 
-May import: numpy, scipy, :mod:`highfidelity.track.model`, :mod:`.integrator`.
+May import: numpy, scipy, :mod:`highfidelity.track.model`, :mod:`.track_kernels`.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..track.model import TrackModel
-from .integrator import TrackArrays
+from .track_kernels import TrackArrays
 
 __all__ = ["block_permutation", "rail_permutation", "kernel_track_arrays", "stencil_layout"]
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ..params import ParameterError, atomic_open
 
@@ -26,12 +27,61 @@ PASSAGE_FORMAT = "frog-fatigue/passage/1"
 WHEEL_LOAD_CUTOFF_HZ = 20.0
 
 
+#: The filter designs of this process, by sampling rate (:func:`_filter_design`).
+_DESIGNS: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _filter_design(fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sos, zi) of :func:`wheel_load_20hz`'s Butterworth low-pass at the rate ``fs``:
+    ``scipy.signal.butter(2, corner, fs=fs, output="sos")`` and its ``sosfilt_zi``.
+
+    Kept per process and in the disk cache (:func:`.table_cache.load_filter_design`,
+    keyed by the exact rate and scipy's version: the very arrays scipy computed), so
+    that a process which finds its rate there filters without importing scipy.signal
+    (≈ 2 s: it imports scipy.stats) — the rates are few (1 / median(diff(t)) of
+    t = step·Δt takes about 20 values over every passage length at the default Δt)."""
+    if fs in _DESIGNS:
+        return _DESIGNS[fs]
+    from .table_cache import load_filter_design, store_filter_design
+
+    design = load_filter_design(fs)
+    if design is None:
+        from scipy.signal import butter, sosfilt_zi
+
+        corner = WHEEL_LOAD_CUTOFF_HZ / (math.sqrt(2.0) - 1.0) ** 0.25
+        sos = butter(2, corner, btype="low", fs=fs, output="sos")
+        design = (sos, sosfilt_zi(sos))
+        store_filter_design(fs, design)
+    if len(_DESIGNS) >= 64:
+        _DESIGNS.pop(next(iter(_DESIGNS)))
+    _DESIGNS[fs] = design
+    return design
+
+
+@njit(cache=True)
+def _sosfilt(sos, x, zi):
+    """y = the second-order sections ``sos`` applied to x from the state ``zi`` (changed
+    in place): scipy.signal.sosfilt's direct form II transposed, its operations in its
+    order (scipy/signal/_sosfilt.pyx), so the result is scipy's to the last bit."""
+    y = np.empty_like(x)
+    for n in range(x.size):
+        x_cur = x[n]
+        for s in range(sos.shape[0]):
+            x_new = sos[s, 0] * x_cur + zi[s, 0]
+            zi[s, 0] = sos[s, 1] * x_cur - sos[s, 4] * x_new + zi[s, 1]
+            zi[s, 1] = sos[s, 2] * x_cur - sos[s, 5] * x_new
+            x_cur = x_new
+        y[n] = x_cur
+    return y
+
+
 def wheel_load_20hz(load, time_s) -> np.ndarray:
     """A wheel-load history low-passed at 20 Hz, as EN 14363 assesses the vertical wheel
     force Q.
 
-    Filter: a second-order Butterworth low-pass run forward and backward
-    (``scipy.signal.sosfiltfilt``), its design corner raised by (√2 − 1)^(−1/4) so that
+    Filter: a second-order Butterworth low-pass run forward and backward (scipy.signal's
+    ``sosfiltfilt`` with ``padtype="constant"``, computed here by the same operations:
+    :func:`_sosfilt`), its design corner raised by (√2 − 1)^(−1/4) so that
     the two passes together are −3 dB at 20 Hz — a zero-phase fourth-order response (the
     construction of SAE J211 / ISO 6487's channel-frequency-class filters).  Zero phase,
     because the assessment is offline and a causal filter would move the filtered peak
@@ -41,17 +91,19 @@ def wheel_load_20hz(load, time_s) -> np.ndarray:
     EN 14363 states the cut-off; the order and phase are this solver's choice (the
     standard's text was not at hand): say so where the factor is compared with a limit.
     """
-    from scipy.signal import butter, sosfiltfilt
-
     x = np.asarray(load, dtype=float)
     t = np.asarray(time_s, dtype=float)
     if x.size < 16:
         return x.copy()
     fs = 1.0 / float(np.median(np.diff(t)))
-    corner = WHEEL_LOAD_CUTOFF_HZ / (math.sqrt(2.0) - 1.0) ** 0.25
-    sos = butter(2, corner, btype="low", fs=fs, output="sos")
+    sos, zi = _filter_design(fs)
     pad = min(x.size - 1, int(round(fs / WHEEL_LOAD_CUTOFF_HZ)) * 3)
-    return sosfiltfilt(sos, x, padtype="constant", padlen=pad)
+    # sosfiltfilt: constant extension, forward from the steady state of the first value,
+    # backward from that of the forward pass's last, the extension cut off
+    ext = np.concatenate([np.full(pad, x[0]), x, np.full(pad, x[-1])])
+    y = _sosfilt(sos, ext, zi * ext[0])
+    y = _sosfilt(sos, y[::-1].copy(), zi * y[-1])[::-1]
+    return y[pad:y.size - pad] if pad > 0 else y
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,7 @@ from .numerics import (
 from .kernel_arrays import block_permutation, kernel_track_arrays, rail_permutation
 from .passage import Passage
 from .settings import CONTACT_MODELS, TRACK_INTEGRATORS, SolverSettings
-from .table_cache import DiskTables
+from .table_cache import DiskTables, load_section_grid, store_section_grid
 
 log = logging.getLogger(__name__)
 
@@ -87,14 +87,19 @@ class Solver:
         self.turnout = turnout if turnout is not None else Turnout.default()
         self.settings = settings if settings is not None else SolverSettings()
         t0 = time.perf_counter()
-        self.track: TrackModel = build_track(self.turnout)
         self.geometry = PointRailGeometry.from_file(self.turnout.point_geometry_path)
+        # the point rail's section grid from the disk cache where a process built it
+        # (the track assembly and the stress recovery read it; bit-identical)
+        grid_on_disk = load_section_grid(self.geometry)
+        self.track: TrackModel = build_track(self.turnout)
         if self.settings.contact_model != "profile" and plain_rail_dip is not None:
             raise ParameterError("plain_rail_dip: needs settings.contact_model = 'profile'")
         self.contact = _contact_tables(self.track, self.geometry, self.base_vehicle,
                                        self.settings.contact_model, plain_rail_dip)
         rec = build_stress_recovery(self.track, [r for r in self.track.rail_names if r != "point"])
         prec = build_point_rail_sections(self.track, self.geometry)
+        if not grid_on_disk:
+            store_section_grid(self.geometry)
         # point-rail sections within history_length_m first: their history is recorded
         hist = prec.x_m <= self.settings.history_length_m + 1e-9
         order = np.concatenate([np.flatnonzero(hist), np.flatnonzero(~hist)])
@@ -353,11 +358,10 @@ def _longest_flight_ms(out: Outputs, cont, record_dt: float) -> float:
         for side in (-1.0, 1.0):
             cols = np.flatnonzero((cont.cand_ws == ws) & (cont.cand_side == side))
             off = out.normal[:, cols].sum(axis=1) <= 0.0
-            run = best = 0
-            for flag in off:
-                run = run + 1 if flag else 0
-                best = max(best, run)
-            longest = max(longest, best)
+            # the longest run of recorded samples off: from the run boundaries
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], off.view(np.int8), [0]])))
+            if edges.size:
+                longest = max(longest, int(np.max(edges[1::2] - edges[0::2])))
     return round(longest * record_dt * 1e3, 3)
 
 

@@ -1,5 +1,8 @@
 """The contact tables on disk: a solver built in a fresh process loads its wheel–rail
-contact tables instead of building them again.
+contact tables instead of building them again (and, the same way, the point rail's
+section grid and the 20 Hz wheel-load filter's design: :func:`load_section_grid`,
+:func:`load_filter_design`, in the ``section-grids`` and ``filter-designs`` directories
+beside ``contact-tables``).
 
 Building the tables of one vehicle on one turnout (:func:`highfidelity.contact.tables.
 build_contact_geometry`: the real wheel profile against every rail's head at every x and
@@ -56,7 +59,8 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "decode", "encode", "entry_key",
-           "load", "store"]
+           "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
+           "store_filter_design"]
 
 log = logging.getLogger(__name__)
 
@@ -66,20 +70,23 @@ ENV_DIR = "FROG_CACHE_DIR"
 MAX_ENTRIES = 16
 #: Layout of an entry file: 32 bytes SHA-256 of the payload, then the payload (an .npz).
 CACHE_FORMAT = "frog-fatigue/contact-tables/1"
-_SUBDIR = "contact-tables"
+#: Layout of a section-grid entry (the point rail's sections along x,
+#: :meth:`highfidelity.geometry.point_rail.PointRailGeometry.grid_arrays`).
+GRID_FORMAT = "frog-fatigue/section-grid/1"
 _DIGEST_BYTES = 32
 _warned: set[str] = set()
 
 
-def cache_dir() -> Path | None:
-    """The directory entries live in, or None when the disk cache is off."""
+def cache_dir(subdir: str = "contact-tables") -> Path | None:
+    """The directory entries live in (``subdir`` of the cache's root: ``contact-tables``
+    or ``section-grids``), or None when the disk cache is off."""
     root = os.environ.get(ENV_DIR)
     if root is not None and root.strip().lower() in ("", "off", "0", "none", "false"):
         return None
     if root is None:
         xdg = os.environ.get("XDG_CACHE_HOME")
         root = str(Path(xdg) / "frog-fatigue") if xdg else str(Path.home() / ".cache" / "frog-fatigue")
-    return Path(root).expanduser() / _SUBDIR
+    return Path(root).expanduser() / subdir
 
 
 def _file_sha256(path) -> str | None:
@@ -271,6 +278,61 @@ def decode(payload: bytes):
         return n["value"]
 
     return dec(tree)
+
+
+def load_section_grid(geometry) -> bool:
+    """Give ``geometry`` (a :class:`~highfidelity.geometry.point_rail.PointRailGeometry`)
+    its section grid from the disk cache where this process has none yet; True where it
+    has one now.  The grid (the exact sections of ≈ 160 polygon clips, ≈ 1.1 s per
+    process) is keyed by the geometry's values, the solver sources' bytes and the
+    libraries' versions, as the tables are."""
+    if geometry.has_grid():
+        return True
+    d = cache_dir("section-grids")
+    if d is None:
+        return False
+    arrays = load(d, _grid_entry_key(geometry))
+    if arrays is None:
+        return False
+    geometry.adopt_grid_arrays(arrays)
+    return True
+
+
+def store_section_grid(geometry) -> None:
+    """Write ``geometry``'s section grid (computing it if needed) to the disk cache."""
+    d = cache_dir("section-grids")
+    if d is not None:
+        store(d, _grid_entry_key(geometry), geometry.grid_arrays())
+
+
+#: Layout of a filter-design entry (:func:`highfidelity.solver.passage._filter_design`).
+FILTER_FORMAT = "frog-fatigue/wheel-load-filter/1"
+
+
+def load_filter_design(fs: float):
+    """The 20 Hz wheel-load filter's (sos, zi) at the sampling rate ``fs`` from the disk
+    cache, or None (then the caller designs it with scipy and stores it)."""
+    d = cache_dir("filter-designs")
+    if d is None:
+        return None
+    entry = load(d, _filter_key(fs))
+    if entry is None:
+        return None
+    return entry[0], entry[1]
+
+
+def store_filter_design(fs: float, design) -> None:
+    d = cache_dir("filter-designs")
+    if d is not None:
+        store(d, _filter_key(fs), tuple(design))
+
+
+def _filter_key(fs: float) -> dict[str, Any]:
+    return {"format": FILTER_FORMAT, "fs": repr(float(fs)), **_process_versions()}
+
+
+def _grid_entry_key(geometry) -> dict[str, Any]:
+    return {"format": GRID_FORMAT, "grid": geometry.grid_key(), **_process_versions()}
 
 
 class DiskTables(dict):

@@ -179,3 +179,27 @@ def test_the_cone_tables_round_trip_and_nothing_else_is_rebuilt():
     np.savez(buf, __tree__=np.frombuffer(tree, dtype=np.uint8))
     with pytest.raises(ValueError, match="unknown type"):
         table_cache.decode(buf.getvalue())
+
+
+def test_the_point_rails_section_grid_round_trips(tmp_path, monkeypatch):
+    """Stored and loaded (in place of a process's own computation): the same
+    coefficients, so sections_along gives the very values of the computed grid; the
+    entry sits in the cache's section-grids directory."""
+    from highfidelity.geometry import point_rail
+
+    geom = point_rail.PointRailGeometry.from_file(Turnout.default().point_geometry_path)
+    x = np.linspace(0.0, 8.0, 333)
+    computed = geom.sections_along(x)
+    monkeypatch.setenv(table_cache.ENV_DIR, str(tmp_path))
+    table_cache.store_section_grid(geom)
+    assert list((tmp_path / "section-grids").glob("*.npz"))
+    monkeypatch.setattr(point_rail, "_GRIDS", {})
+    fresh = point_rail.PointRailGeometry.from_file(Turnout.default().point_geometry_path)
+    assert not fresh.has_grid()
+    assert table_cache.load_section_grid(fresh) and fresh.has_grid()
+    loaded = fresh.sections_along(x)
+    for f in computed:
+        assert np.array_equal(computed[f], loaded[f]), f
+    monkeypatch.setenv(table_cache.ENV_DIR, "off")
+    monkeypatch.setattr(point_rail, "_GRIDS", {})
+    assert not table_cache.load_section_grid(fresh)

@@ -1,0 +1,173 @@
+"""The track's kernels of the time loop: the arrays it reads (:class:`TrackArrays`), the
+stiffness and damping products in both layouts (:func:`track_forces`), the IMEX step's
+accelerations (:func:`imex_accelerations`) and the rigid ties (:func:`apply_ties`).
+
+Moved from :mod:`.integrator` (the file had passed 500 lines); the operations and their
+order are unchanged (tools/passage_regression.py: every array of the five regression
+passages bit-identical).  Numba kernels and the NamedTuple only; the arrays are built by
+:mod:`.kernel_arrays`.  May import: numpy, numba.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = ["TrackArrays", "track_forces", "imex_accelerations", "apply_ties"]
+
+
+class TrackArrays(NamedTuple):
+    """Track matrices in the kernel's DOF numbering (even-aligned 2×2 node blocks)."""
+    k_indptr: np.ndarray  # BSR stiffness, 2×2 blocks
+    k_indices: np.ndarray
+    k_data: np.ndarray  # (nblocks, 2, 2)
+    # the IMEX loop's stiffness: each rail as a three-point stencil along its w, θ, v, ψ
+    # runs (seg: per rail its first coefficient column, node count and the runs' first
+    # DOFs; coef: 24 coefficient rows, see .kernel_arrays.stencil_layout), the other
+    # entries as a row list (rows, CSR pointers, columns, values); and its damping as a
+    # row list.  Empty for Zhai's loop, which keeps solver 0.3.0's BSR and COO arrays.
+    st_seg: np.ndarray  # (n_rails, 6)
+    st_coef: np.ndarray  # (24, n_nodes)
+    kx_rows: np.ndarray
+    kx_ptr: np.ndarray
+    kx_cols: np.ndarray
+    kx_vals: np.ndarray
+    cx_rows: np.ndarray
+    cx_ptr: np.ndarray
+    cx_cols: np.ndarray
+    cx_vals: np.ndarray
+    c_rows: np.ndarray  # COO damping (few entries: the discrete dampers)
+    c_cols: np.ndarray
+    c_vals: np.ndarray
+    minv: np.ndarray  # inverse lumped mass (ndof,); 0 for padding DOFs; 1/Σm for a tie
+    tie_ptr: np.ndarray  # (ngroups + 1,) rigid ties: DOF groups moving as one (may be empty)
+    tie_dofs: np.ndarray  # the groups' DOFs, group g at tie_dofs[tie_ptr[g]:tie_ptr[g + 1]]
+    # TRACK_IMEX: G = T (Tᵀ(M + Δt/2 C)T)⁻¹ Tᵀ as its diagonal and, for the few rows
+    # the damping or the ties couple, its off-diagonal entries: the coupled DOFs
+    # (g_dofs), the rows (g_rows), CSR pointers, columns as positions in g_dofs, values;
+    # empty for Zhai's method
+    g_diag: np.ndarray
+    g_dofs: np.ndarray
+    g_rows: np.ndarray
+    g_ptr: np.ndarray
+    g_cols: np.ndarray
+    g_vals: np.ndarray
+
+
+@njit(cache=True)
+def imex_accelerations(track, a, fs):
+    """a ← G a in place: the IMEX step's accelerations from the force residual in ``a``.
+    The forces of the coupled DOFs are kept in ``fs`` first; then G's diagonal for every
+    DOF, then the off-diagonal entries of the rows the damping or ties couple."""
+    for k in range(track.g_dofs.size):  # unsigned indices: no negative-index checks
+        fs[k] = a[np.uint64(track.g_dofs[k])]
+    for i in range(a.size):
+        a[i] *= track.g_diag[i]
+    for r in range(track.g_rows.size):
+        i = np.uint64(track.g_rows[r])
+        s = a[i]
+        for k in range(track.g_ptr[r], track.g_ptr[r + 1]):
+            s += track.g_vals[k] * fs[np.uint64(track.g_cols[k])]
+        a[i] = s
+
+
+@njit(cache=True)
+def _bsr_sub_matvec(indptr, indices, data, x, out):
+    """out −= A·x for A in block-sparse-row form with 2×2 blocks.
+
+    The track's DOFs are numbered so that each node's (w, θ) and (v, ψ) pairs form a
+    block; one index load then serves four multiply–adds (≈2× a scalar CSR loop).
+    """
+    for bi in range(indptr.size - 1):
+        s0 = 0.0
+        s1 = 0.0
+        for k in range(indptr[bi], indptr[bi + 1]):
+            j = 2 * indices[k]
+            x0 = x[j]
+            x1 = x[j + 1]
+            s0 += data[k, 0, 0] * x0 + data[k, 0, 1] * x1
+            s1 += data[k, 1, 0] * x0 + data[k, 1, 1] * x1
+        out[2 * bi] -= s0
+        out[2 * bi + 1] -= s1
+
+
+@njit(cache=True)
+def _stencil_matvec(seg, coef, x, out):
+    """out ← 0 − S·x at the rails' rows, for the rails' three-point stencils of
+    :class:`TrackArrays` (the IMEX loop's numbering: each rail's w, θ, v, ψ contiguous,
+    between ghost DOFs); ``out`` is not read (the bits of ``out −= S·x`` on a zeroed
+    ``out``, the caller zeroes the other rows).
+
+    No index arrays and a fixed pattern per node: per rail and row, one pass over the
+    run that streams six coefficient rows and the two runs of x it couples (views: no
+    index arithmetic, so no negative-index checks, and a loop the compiler vectorises;
+    the same product as the rails' part of :func:`_bsr_sub_matvec`, summed in another
+    order, and per element the same operations in the same order as solver 0.4.0's
+    one pass over the nodes)."""
+    for r in range(seg.shape[0]):
+        c0 = seg[r, 0]
+        m = seg[r, 1]
+        for pair in range(2):  # (w, θ) rows, then (v, ψ)
+            da = seg[r, 2 + 2 * pair]
+            db = seg[r, 3 + 2 * pair]
+            xa = x[da - 1:da + m + 1]  # the run with its two ghosts
+            xb = x[db - 1:db + m + 1]
+            for row in range(2):
+                o = out[da:da + m] if row == 0 else out[db:db + m]
+                b = 12 * pair + 6 * row
+                k0 = coef[b, c0:c0 + m]
+                k1 = coef[b + 1, c0:c0 + m]
+                k2 = coef[b + 2, c0:c0 + m]
+                k3 = coef[b + 3, c0:c0 + m]
+                k4 = coef[b + 4, c0:c0 + m]
+                k5 = coef[b + 5, c0:c0 + m]
+                for i in range(m):
+                    o[i] = 0.0 - ((k0[i] * xa[i] + k1[i] * xa[i + 1] + k2[i] * xa[i + 2])
+                                  + (k3[i] * xb[i] + k4[i] * xb[i + 1] + k5[i] * xb[i + 2]))
+
+
+@njit(cache=True)
+def _rows_sub_matvec(rows, ptr, cols, vals, x, out):
+    """out −= A·x for A as a list of its non-empty rows (CSR over those rows; rows of
+    equal length together keep the trip count predictable).  The indices are taken as
+    unsigned: they are never negative, and no negative-index check runs."""
+    for r in range(rows.size):
+        s = 0.0
+        for k in range(ptr[r], ptr[r + 1]):
+            s += vals[k] * x[np.uint64(cols[k])]
+        i = np.uint64(rows[r])
+        out[i] -= s
+
+
+@njit(cache=True)
+def _coo_sub_matvec(rows, cols, vals, x, out):
+    """out −= A·x for A in coordinate form."""
+    for k in range(rows.size):
+        out[rows[k]] -= vals[k] * x[cols[k]]
+
+
+@njit(cache=True)
+def track_forces(track, u, vt, at):
+    """at ← −K u − C v̇ of the track (the stiffness and damping products, in the IMEX
+    loop's layout where the arrays hold it, else solver 0.3.0's block-sparse one)."""
+    at[:] = 0.0
+    if track.st_seg.shape[0] > 0:  # the IMEX loop's layout
+        _stencil_matvec(track.st_seg, track.st_coef, u, at)
+        _rows_sub_matvec(track.kx_rows, track.kx_ptr, track.kx_cols, track.kx_vals, u, at)
+        _rows_sub_matvec(track.cx_rows, track.cx_ptr, track.cx_cols, track.cx_vals, vt, at)
+    else:
+        _bsr_sub_matvec(track.k_indptr, track.k_indices, track.k_data, u, at)
+        _coo_sub_matvec(track.c_rows, track.c_cols, track.c_vals, vt, at)
+
+
+@njit(cache=True)
+def apply_ties(track, at):
+    """Rigidly tied DOF groups share one acceleration: each member takes the group's total
+    force (its inverse mass is 1/Σm), so the group moves as one rigid connection."""
+    for g in range(track.tie_ptr.size - 1):
+        total = 0.0
+        for k in range(track.tie_ptr[g], track.tie_ptr[g + 1]):
+            total += at[track.tie_dofs[k]]
+        for k in range(track.tie_ptr[g], track.tie_ptr[g + 1]):
+            at[track.tie_dofs[k]] = total

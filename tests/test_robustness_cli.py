@@ -217,6 +217,15 @@ def test_life_target_years(t, capsys):
     assert_one_line_error(rc, err, "--target-years", "(0, 10000]")
 
 
+@pytest.mark.parametrize("n", [0, 99, 10 ** 8 + 1])
+def test_report_pf_samples(n, capsys, tmp_path):
+    """frog report --pf-samples out of [100, 1e8]: one line before any work (no output
+    directory is made)."""
+    rc, err = run(["report", "--pf-samples", str(n), "--out", str(tmp_path / "rep")], capsys)
+    assert_one_line_error(rc, err, "--pf-samples", "out of range [100, 1e+08]")
+    assert not (tmp_path / "rep").exists()
+
+
 @HYP
 @given(veh=st.text(LETTERS, min_size=1, max_size=10).filter(
     lambda s: s not in ("passenger", "freight", "mix", "crh2", "c70", "c70-empty")))

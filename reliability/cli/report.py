@@ -26,6 +26,10 @@ def _cmd_report(args) -> int:
 
     if args.compare is not None and args.study is None:
         raise ParameterError("--compare: needs --study (the study compared with DIR)")
+    if args.pf_samples is not None:  # before any work (build_report checks it again)
+        from highfidelity.params import check_number
+
+        check_number("--pf-samples", args.pf_samples, 100, 1e8, integer=True)
     model_dir, models = parse_model_args(args.model_dir)
     if args.study is not None:
         if args.model_dir is not None or args.traffic is not None:
@@ -54,7 +58,8 @@ def _cmd_report(args) -> int:
 
     try:
         rep = build_report(args.out, **kw, samples=args.samples, seed=args.seed, command=command,
-                           progress=progress, target_years=args.target_years)
+                           progress=progress, target_years=args.target_years,
+                           pf_samples=args.pf_samples)
     finally:
         if bars:
             bars[0].close()
@@ -125,6 +130,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--target-years", type=float, default=REPORT_TARGET_YEARS,
                    help="target of the table P(life < target) by method "
                         f"(default {REPORT_TARGET_YEARS:g} years)")
+    p.add_argument("--pf-samples", type=integer, default=None,
+                   help="importance samples, or subset-simulation samples per level, of the "
+                        "P(life < target) table by method (default 1e4; 100 to 1e8)")
     p.add_argument("--passages", metavar="DIR", default="out",
                    help="reuse DIR/simulate-VEHICLE/passage.npz when it is the nominal case "
                         "(default out; else the solver runs)")

@@ -78,6 +78,7 @@ def study_report(cfg, study_dir: Path, out: Path, *, outputs: Mapping[str, dict]
                             sobol_samples=rs.sobol_samples, interval_samples=rs.interval_samples,
                             solver_settings=cfg.solver, turnout=cfg.turnout, command=command,
                             progress=progress, target_years=rs.target_years,
+                            pf_samples=rs.pf_samples,
                             study={"name": cfg.name, "description": cfg.description,
                                    "dir": str(study_dir), "study_file": str(cfg.path)},
                             comparison=comparison)

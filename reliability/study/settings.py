@@ -121,17 +121,20 @@ class ReportSettings:
     sobol_samples: int = 4096
     interval_samples: int = 20_000
     compare_with: Path | None = None
+    pf_samples: int | None = None  # None: frog life's default (1e4)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["compare_with"] = None if self.compare_with is None else str(self.compare_with)
+        if self.pf_samples is None:  # unset: the dict (a stage key's input) as before the key
+            del d["pf_samples"]
         return d
 
 
 SPLIT_KEYS = ("n", "method", "seed", "spread")
 ROUNDS_KEYS = tuple(f.name for f in dataclasses.fields(AdaptiveRounds))
 REPORT_KEYS = ("samples", "seed", "target_years", "box_samples", "sobol_samples",
-               "interval_samples", "compare_with")
+               "interval_samples", "compare_with", "pf_samples")
 _DEFAULT_SPLITS = {"train": dict(n=512, method="sobol", seed=20261213, spread=1.5),
                    "test": dict(n=128, method="lhs", seed=20261214, spread=1.0)}
 
@@ -293,7 +296,9 @@ def _report(t: Mapping[str, Any], root: Path) -> ReportSettings:
         sobol_samples=_int("report.sobol_samples", t.get("sobol_samples", d.sobol_samples), 16, 1_000_000),
         interval_samples=_int("report.interval_samples", t.get("interval_samples", d.interval_samples),
                               0, 10_000_000),
-        compare_with=cw)
+        compare_with=cw,
+        pf_samples=(None if t.get("pf_samples") is None
+                    else _int("report.pf_samples", t["pf_samples"], 100, 100_000_000)))
 
 
 def _search(t: Mapping[str, Any], root: Path) -> tuple[Path, ...]:

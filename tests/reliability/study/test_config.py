@@ -111,6 +111,8 @@ CASES = [
     (BASE + "[report]\ncompare_with = \"../elsewhere\"\n", "report.compare_with: study directory '../elsewhere'",
      "not found"),
     (BASE + "[life]\nsamples = 10\n", "life.samples: 10 is out of range", ""),
+    (BASE + "[report]\npf_samples = 5\n", "report.pf_samples: 5 is out of range [100, 1e+08]", ""),
+    (BASE + "[report]\npf_samles = 5000\n", "report: unknown key 'pf_samles'", "did you mean 'pf_samples'"),
     (BASE + "[life]\ncycle_definiton = \"peak\"\n", "life: unknown key 'cycle_definiton'",
      "did you mean 'cycle_definition'"),
     (BASE + "[validate]\nstress_p95 = 0.03\n", "validate: unknown key 'stress_p95'",
@@ -135,6 +137,20 @@ def test_bad_study_file_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, 
     out = tmp_path / "elsewhere-out"
     assert main(["study", "run", str(path), "--out", str(out)]) == 2
     assert not out.exists()
+
+
+def test_report_pf_samples_reaches_the_report_and_leaves_other_keys_alone(tmp_path):
+    """[report] pf_samples: parsed, in the report stage's key where set; unset, the key's
+    report settings are what they were before the setting existed (no study goes stale)."""
+    from reliability.study.keys import report_inputs
+
+    plain = load_study(_write(tmp_path, BASE))
+    assert plain.report.pf_samples is None and "pf_samples" not in plain.report.to_dict()
+    set_ = load_study(_write(tmp_path, BASE + "[report]\npf_samples = 50000\n"))
+    assert set_.report.pf_samples == 50000
+    a = report_inputs({}, {}, plain, None)
+    b = report_inputs({}, {}, set_, None)
+    assert "pf_samples" not in a["report"] and b["report"]["pf_samples"] == 50000
 
 
 def test_an_adaptive_study_loads_its_rounds(tmp_path):

@@ -280,6 +280,19 @@ def decode(payload: bytes):
     return dec(tree)
 
 
+def _load_from(subdir: str, key: dict[str, Any]):
+    """The entry stored under ``key`` in the cache's ``subdir``, or None (absent, damaged
+    or the disk cache off)."""
+    d = cache_dir(subdir)
+    return None if d is None else load(d, key)
+
+
+def _store_to(subdir: str, key: dict[str, Any], obj) -> None:
+    d = cache_dir(subdir)
+    if d is not None:
+        store(d, key, obj)
+
+
 def load_section_grid(geometry) -> bool:
     """Give ``geometry`` (a :class:`~highfidelity.geometry.point_rail.PointRailGeometry`)
     its section grid from the disk cache where this process has none yet; True where it
@@ -288,10 +301,7 @@ def load_section_grid(geometry) -> bool:
     libraries' versions, as the tables are."""
     if geometry.has_grid():
         return True
-    d = cache_dir("section-grids")
-    if d is None:
-        return False
-    arrays = load(d, _grid_entry_key(geometry))
+    arrays = _load_from("section-grids", _grid_entry_key(geometry))
     if arrays is None:
         return False
     geometry.adopt_grid_arrays(arrays)
@@ -300,9 +310,8 @@ def load_section_grid(geometry) -> bool:
 
 def store_section_grid(geometry) -> None:
     """Write ``geometry``'s section grid (computing it if needed) to the disk cache."""
-    d = cache_dir("section-grids")
-    if d is not None:
-        store(d, _grid_entry_key(geometry), geometry.grid_arrays())
+    if cache_dir("section-grids") is not None:
+        _store_to("section-grids", _grid_entry_key(geometry), geometry.grid_arrays())
 
 
 #: Layout of a filter-design entry (:func:`highfidelity.solver.passage._filter_design`).
@@ -312,19 +321,12 @@ FILTER_FORMAT = "frog-fatigue/wheel-load-filter/1"
 def load_filter_design(fs: float):
     """The 20 Hz wheel-load filter's (sos, zi) at the sampling rate ``fs`` from the disk
     cache, or None (then the caller designs it with scipy and stores it)."""
-    d = cache_dir("filter-designs")
-    if d is None:
-        return None
-    entry = load(d, _filter_key(fs))
-    if entry is None:
-        return None
-    return entry[0], entry[1]
+    entry = _load_from("filter-designs", _filter_key(fs))
+    return None if entry is None else (entry[0], entry[1])
 
 
 def store_filter_design(fs: float, design) -> None:
-    d = cache_dir("filter-designs")
-    if d is not None:
-        store(d, _filter_key(fs), tuple(design))
+    _store_to("filter-designs", _filter_key(fs), tuple(design))
 
 
 def _filter_key(fs: float) -> dict[str, Any]:

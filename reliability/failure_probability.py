@@ -72,6 +72,11 @@ _G_SAFE = 50.0
 _NAMES = {"mc": "Monte Carlo", "is": "importance sampling", "subset": "subset simulation"}
 
 
+def check_pf_samples(n, where: str = "--pf-samples") -> int:
+    """``n`` as the importance / subset samples per level: an integer in [100, 1e8]."""
+    return int(check_number(where, n, 100, 1e8, integer=True))
+
+
 def check_pf_method(method: str) -> str:
     if method not in PF_METHODS:
         raise ParameterError(f"--pf-method: unknown method {method!r}"

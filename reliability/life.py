@@ -224,14 +224,13 @@ def life_query(
     vehicles = select_vehicles(vehicle, tm)
     known = {*tm.vehicles, *(d.name for d in tm.definitions)}
     tm = tm.subset(vehicles)
-    from .failure_probability import DEFAULT_PF_SAMPLES, check_pf_method
+    from .failure_probability import DEFAULT_PF_SAMPLES, check_pf_method, check_pf_samples
 
     pf_method = check_pf_method(pf_method)
     if interval_sections not in ("critical", "all"):
         raise ParameterError(f"interval_sections: {interval_sections!r} is not one of "
                              "'critical', 'all'")
-    pf_samples = int(check_number("--pf-samples", DEFAULT_PF_SAMPLES if pf_samples is None
-                                  else pf_samples, 100, 1e8, integer=True))
+    pf_samples = check_pf_samples(DEFAULT_PF_SAMPLES if pf_samples is None else pf_samples)
     if target_years is not None:
         target_years = float(check_number("--target-years", target_years, 0, 1e4, lo_open=True))
     if levels is not None:  # unknown levels are refused before any model is loaded

@@ -31,8 +31,8 @@ def main() -> int:
     from highfidelity.geometry.turnout import Turnout
     from highfidelity.solver.accuracy import ACCURACY_GOAL, passage_deviation, within_goal
     from highfidelity.solver.runner import SimulationError, SolverSettings, simulate
-    from tests.highfidelity.test_fast_solver import random_cases
     from highfidelity.vehicle.presets import canonical_name
+    from tests.highfidelity.test_fast_solver import random_cases
     from tools.passage_regression import regression_runs
 
     # the vehicles as the cases name them (an alias such as passenger → crh2)

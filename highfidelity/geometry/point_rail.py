@@ -94,6 +94,13 @@ _ON_LINE_TOL_M = 1e-12
 _GRIDS: dict[str, dict[str, Any]] = {}
 
 
+def _remember_grid(key: str, grid: dict[str, Any]) -> None:
+    """Keep ``grid`` in :data:`_GRIDS` (the 8 newest: a long study over many geometries)."""
+    if len(_GRIDS) >= 8:
+        _GRIDS.pop(next(iter(_GRIDS)))
+    _GRIDS[key] = grid
+
+
 def _packaged_path_text() -> tuple[str, str]:
     ref = resources.files("highfidelity.data").joinpath("point_rail.toml")
     return "point_rail.toml (packaged)", ref.read_text()
@@ -504,9 +511,7 @@ class PointRailGeometry:
                 bps.append(sp.x[1:])
             out[f] = PPoly(np.concatenate(coefs, axis=1), np.concatenate(bps), extrapolate=False)
         logger.debug("point rail: cached %d exact sections", len(rows))
-        if len(_GRIDS) >= 8:
-            _GRIDS.pop(next(iter(_GRIDS)))
-        _GRIDS[key] = out
+        _remember_grid(key, out)
         return out
 
     def grid_key(self) -> str:
@@ -530,10 +535,8 @@ class PointRailGeometry:
             raise ValueError("a section grid needs every section field")
         key = self._grid_key()
         if key not in _GRIDS:
-            if len(_GRIDS) >= 8:
-                _GRIDS.pop(next(iter(_GRIDS)))
-            _GRIDS[key] = {f: PPoly(arrays[f]["c"], arrays[f]["x"], extrapolate=False)
-                           for f in SECTION_FIELDS}
+            _remember_grid(key, {f: PPoly(arrays[f]["c"], arrays[f]["x"], extrapolate=False)
+                                 for f in SECTION_FIELDS})
 
     def has_grid(self) -> bool:
         """Whether this process holds the section grid already (computed or adopted)."""

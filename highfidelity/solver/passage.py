@@ -103,7 +103,7 @@ def wheel_load_20hz(load, time_s) -> np.ndarray:
     ext = np.concatenate([np.full(pad, x[0]), x, np.full(pad, x[-1])])
     y = _sosfilt(sos, ext, zi * ext[0])
     y = _sosfilt(sos, y[::-1].copy(), zi * y[-1])[::-1]
-    return y[pad:y.size - pad] if pad > 0 else y
+    return y[pad:-pad]  # pad ≥ 1: x has ≥ 16 samples and fs / 20 Hz ≫ 1
 
 
 @dataclass(frozen=True)

@@ -78,8 +78,8 @@ _warned: set[str] = set()
 
 
 def cache_dir(subdir: str = "contact-tables") -> Path | None:
-    """The directory entries live in (``subdir`` of the cache's root: ``contact-tables``
-    or ``section-grids``), or None when the disk cache is off."""
+    """The directory entries live in (``subdir`` of the cache's root: ``contact-tables``,
+    ``section-grids`` or ``filter-designs``), or None when the disk cache is off."""
     root = os.environ.get(ENV_DIR)
     if root is not None and root.strip().lower() in ("", "off", "0", "none", "false"):
         return None
@@ -310,8 +310,7 @@ def load_section_grid(geometry) -> bool:
 
 def store_section_grid(geometry) -> None:
     """Write ``geometry``'s section grid (computing it if needed) to the disk cache."""
-    if cache_dir("section-grids") is not None:
-        _store_to("section-grids", _grid_entry_key(geometry), geometry.grid_arrays())
+    _store_to("section-grids", _grid_entry_key(geometry), geometry.grid_arrays())
 
 
 #: Layout of a filter-design entry (:func:`highfidelity.solver.passage._filter_design`).
@@ -321,8 +320,7 @@ FILTER_FORMAT = "frog-fatigue/wheel-load-filter/1"
 def load_filter_design(fs: float):
     """The 20 Hz wheel-load filter's (sos, zi) at the sampling rate ``fs`` from the disk
     cache, or None (then the caller designs it with scipy and stores it)."""
-    entry = _load_from("filter-designs", _filter_key(fs))
-    return None if entry is None else (entry[0], entry[1])
+    return _load_from("filter-designs", _filter_key(fs))
 
 
 def store_filter_design(fs: float, design) -> None:

@@ -27,9 +27,9 @@ def _cmd_report(args) -> int:
     if args.compare is not None and args.study is None:
         raise ParameterError("--compare: needs --study (the study compared with DIR)")
     if args.pf_samples is not None:  # before any work (build_report checks it again)
-        from highfidelity.params import check_number
+        from ..failure_probability import check_pf_samples
 
-        check_number("--pf-samples", args.pf_samples, 100, 1e8, integer=True)
+        check_pf_samples(args.pf_samples)
     model_dir, models = parse_model_args(args.model_dir)
     if args.study is not None:
         if args.model_dir is not None or args.traffic is not None:

@@ -278,6 +278,8 @@ def _life(t: Mapping[str, Any]) -> LifeQuerySettings:
 
 
 def _report(t: Mapping[str, Any], root: Path) -> ReportSettings:
+    from ..failure_probability import check_pf_samples  # lazy: it imports the life kernels
+
     _check_keys(t, "report", REPORT_KEYS)
     d = ReportSettings()
     cw = t.get("compare_with")
@@ -298,7 +300,7 @@ def _report(t: Mapping[str, Any], root: Path) -> ReportSettings:
                               0, 10_000_000),
         compare_with=cw,
         pf_samples=(None if t.get("pf_samples") is None
-                    else _int("report.pf_samples", t["pf_samples"], 100, 100_000_000)))
+                    else check_pf_samples(t["pf_samples"], "report.pf_samples")))
 
 
 def _search(t: Mapping[str, Any], root: Path) -> tuple[Path, ...]:

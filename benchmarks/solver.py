@@ -62,14 +62,15 @@ def _timed(solver, case) -> dict:
             "loop_s": p.meta["loop_s"], "passage": p}
 
 
-def _table_cache(solver, turnout) -> dict:
+def _table_cache(solver) -> dict:
     """The solver's contact tables written to and read back from a disk cache directory
     (highfidelity/solver/table_cache.py): what a fresh process pays instead of the build."""
     from pathlib import Path
 
     from highfidelity.solver import table_cache
 
-    key = table_cache.entry_key(turnout, solver.base_vehicle, solver.settings.contact_model)
+    key = table_cache.entry_key(table_cache.TrackInputs.of(solver.track), solver.base_vehicle,
+                                solver.settings.contact_model)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         path = table_cache.store(Path(d), key, solver.contact)
@@ -134,7 +135,7 @@ def main() -> None:
         t2 = time.perf_counter()
         if candidate is not None:
             solvers["candidate"] = Solver(veh, turnout, SolverSettings(**candidate))
-        tables = _table_cache(solvers["fast"], turnout)
+        tables = _table_cache(solvers["fast"])
         tables.update(first_build_s=round(t1 - t0, 3), second_build_s=round(t2 - t1, 3))
         for s in solvers.values():
             s.run(case)  # compiles or loads the kernels

@@ -80,7 +80,7 @@ from numba import get_num_threads, njit, prange
 from highfidelity.params import ParameterError, check_number
 
 from .distributions import InputDistribution
-from .mix import accumulate_mix, log10_sum_table
+from .mix import accumulate_mix, log10_sum_table, store_tally, tally_row
 from .sampling import SeedLike, UnitStream, _check_method
 from .sn import LifeSettings, TrafficMix
 
@@ -197,22 +197,10 @@ def _section_rows(s, j0, j1, c, logn, omit, q_lo, inv_w, thr, hist, ext, cnt, pb
             v[jj] = q
             u = min(max((q - q_lo) * inv_w, -1.0), top)  # −1 → underflow, top → overflow
             b[jj] = np.uint32(u + 1.0)
-        for jj in range(w):
-            hist[j0 + jj, b[jj]] += 1
-        for jj in range(w):
-            lo[jj] = min(lo[jj], v[jj])
-            hi[jj] = max(hi[jj], v[jj])
-        for k in range(n_thr):
-            tk = thr[k]
-            for jj in range(w):
-                ct[k, jj] += v[jj] > tk
+        tally_row(v, b, j0, hist, lo, hi, thr, ct)
         pbest[t, i] = best
         parg[t, i] = arg
-    for jj in range(w):
-        ext[j0 + jj, 0] = lo[jj]
-        ext[j0 + jj, 1] = hi[jj]
-        for k in range(n_thr):
-            cnt[j0 + jj, k] += ct[k, jj]
+    store_tally(j0, lo, hi, ct, ext, cnt)
     return bad
 
 

@@ -71,6 +71,37 @@ def log10_sum_pairs(a, b, tab, out):
 
 
 @njit(cache=True)
+def tally_row(v, b, j0, hist, lo, hi, thr, ct):
+    """One row's damage indices ``v`` (w,) of sections j0 … j0 + w − 1 and their bins
+    ``b``: into the histogram rows ``hist[j0 + jj]``, the running extremes ``lo``, ``hi``
+    (w,) and the threshold counts ``ct[k, jj] += (v[jj] > thr[k])``.  The tail shared
+    by :func:`_mix_rows` and :func:`reliability.engine._section_rows`; the loops run over
+    a row's sections, so they vectorise and one row's histogram increments go to
+    different sections (no store-to-load chain)."""
+    w = v.shape[0]
+    for jj in range(w):
+        hist[j0 + jj, b[jj]] += 1
+    for jj in range(w):
+        lo[jj] = min(lo[jj], v[jj])
+        hi[jj] = max(hi[jj], v[jj])
+    for k in range(thr.shape[0]):
+        tk = thr[k]
+        for jj in range(w):
+            ct[k, jj] += v[jj] > tk
+
+
+@njit(cache=True)
+def store_tally(j0, lo, hi, ct, ext, cnt):
+    """The batch's extremes ``lo``, ``hi`` and threshold counts ``ct`` from
+    :func:`tally_row` into the sections' ``ext[j0 + jj] = [min, max]`` and ``cnt``."""
+    for jj in range(lo.shape[0]):
+        ext[j0 + jj, 0] = lo[jj]
+        ext[j0 + jj, 1] = hi[jj]
+        for k in range(ct.shape[0]):
+            cnt[j0 + jj, k] += ct[k, jj]
+
+
+@njit(cache=True)
 def _mix_rows(s, j0, j1, logn, c, omit, q_lo, inv_w, thr, hist, ext, cnt, pbest, parg, t, tab):
     """Sections j0..j1 of every row of the vehicles' stresses ``s`` (a tuple of V arrays
     (n, m)): the mix's q (−inf where no vehicle's stress reaches ``omit``) into the
@@ -107,22 +138,10 @@ def _mix_rows(s, j0, j1, logn, c, omit, q_lo, inv_w, thr, hist, ext, cnt, pbest,
             v[jj] = q
             u = min(max((q - q_lo) * inv_w, -1.0), top)  # −1 → underflow, top → overflow
             b[jj] = np.uint32(u + 1.0)
-        for jj in range(w):
-            hist[j0 + jj, b[jj]] += 1
-        for jj in range(w):
-            lo[jj] = min(lo[jj], v[jj])
-            hi[jj] = max(hi[jj], v[jj])
-        for k in range(n_thr):
-            tk = thr[k]
-            for jj in range(w):
-                ct[k, jj] += v[jj] > tk
+        tally_row(v, b, j0, hist, lo, hi, thr, ct)
         pbest[t, i] = best
         parg[t, i] = arg
-    for jj in range(w):
-        ext[j0 + jj, 0] = lo[jj]
-        ext[j0 + jj, 1] = hi[jj]
-        for k in range(n_thr):
-            cnt[j0 + jj, k] += ct[k, jj]
+    store_tally(j0, lo, hi, ct, ext, cnt)
     return bad
 
 

@@ -10,11 +10,13 @@ lateral offset) takes ≈ 17 s on the project's 2-core machine, against ≈ 1 s 
 passage itself; every fresh process paid it — ``frog simulate``, each Dask worker of
 ``frog generate`` / ``validate`` / ``adapt`` / ``study run``.  The solver keeps the tables
 it built in a per-process memo (``highfidelity.solver.runner._CONTACT_TABLES``, keyed by
-turnout, vehicle and contact model), a :class:`DiskTables`: it also looks on disk before a
+the track's inputs, vehicle and contact model), a :class:`DiskTables`: it also looks on disk before a
 build and writes what was built, for every solver of every process.
 
-**What an entry is keyed by** (:func:`entry_key`): the turnout's every value with the
-point-rail geometry file by its content, the vehicle's digest (:func:`highfidelity.vehicle.
+**What an entry is keyed by** (:func:`entry_key`): what the build reads of the track
+(:class:`TrackInputs`: the contact rails' nodes and DOFs, the rail steel's Young's modulus
+and the point-rail geometry file by its content — not the pads' or fasteners' stiffness
+and damping, which the tables do not depend on), the vehicle's digest (:func:`highfidelity.vehicle.
 presets.vehicle_digest`: every value, a CSV wheel profile by its points), the contact model,
 the SHA-256 of the solver sources' bytes (:data:`highfidelity.SOLVER_SOURCES`: the table
 code and its data files; stricter than the source digest, which skips comments, and
@@ -58,7 +60,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "cache_dir", "decode", "encode", "entry_key",
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "cache_dir", "decode", "encode", "entry_key",
            "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
            "store_filter_design"]
 
@@ -114,13 +116,50 @@ def _process_versions() -> dict[str, str]:
             "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
 
 
-def entry_key(turnout, vehicle, model: str) -> dict[str, Any]:
-    """What an entry is the tables of (see the module notes): a JSON-able dict."""
+@dataclasses.dataclass(frozen=True)
+class TrackInputs:
+    """What the contact tables' build reads of a track — the track's part of an entry's
+    key and of the solver's memo key.
+
+    :func:`highfidelity.contact.tables.build_contact_geometry` and the cone model's build
+    read of the track only the contact rails' nodes and DOFs
+    (:func:`highfidelity.contact.arrays.rail_node_arrays`: the nodes' x, which also bound
+    the tables' x grids, and the DOFs the contact forces go to) and the rail steel's
+    Young's modulus (the Hertz modulus); the rail heads come from the point-rail geometry
+    file (by content; None: the packaged one, which the solver sources' bytes cover).
+    Every other turnout value — the pads', fasteners', blocks' and bolts' stiffness and
+    damping, the steel's density and Poisson ratio, the rails' lateral positions — is not
+    read, so turnouts that differ only there share their tables (a study of softer rail
+    pads builds none).  tests/highfidelity/test_table_cache.py builds the tables on a
+    stand-in track that has nothing but these inputs and compares them bit for bit with
+    the real track's."""
+
+    rail_nodes_sha256: str
+    youngs_modulus_pa: float
+    point_geometry_sha256: str | None
+
+    @classmethod
+    def of(cls, track) -> "TrackInputs":
+        import numpy as np
+
+        from ..contact.arrays import rail_node_arrays
+
+        h = hashlib.sha256()
+        for name, a in sorted(rail_node_arrays(track).items()):
+            a = np.ascontiguousarray(a)
+            h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+            h.update(a.tobytes())
+        t = track.turnout
+        return cls(h.hexdigest(), float(t.youngs_modulus_pa), _file_sha256(t.point_geometry_path))
+
+
+def entry_key(inputs: TrackInputs, vehicle, model: str) -> dict[str, Any]:
+    """What an entry is the tables of (see the module notes): a JSON-able dict of the
+    track's inputs (:class:`TrackInputs`), the vehicle, the contact model and the
+    process's sources and versions."""
     from ..vehicle.presets import vehicle_digest
 
-    t = turnout.to_dict()
-    t["point_geometry_sha256"] = _file_sha256(t.pop("point_geometry_path", None))
-    return {"format": CACHE_FORMAT, "model": model, "turnout": t,
+    return {"format": CACHE_FORMAT, "model": model, "track": dataclasses.asdict(inputs),
             "vehicle_sha256": vehicle_digest(vehicle), **_process_versions()}
 
 
@@ -336,8 +375,8 @@ def _grid_entry_key(geometry) -> dict[str, Any]:
 
 
 class DiskTables(dict):
-    """The solver's per-process memo of contact tables (``(turnout, vehicle, model)`` →
-    tables), backed by the cache directory: a key not in memory is looked for on disk
+    """The solver's per-process memo of contact tables (``(TrackInputs, vehicle, model)``
+    → tables), backed by the cache directory: a key not in memory is looked for on disk
     (``in``), and tables put in are also written there.  The memo's own eviction
     (``pop``) is the solver's and leaves the disk alone."""
 

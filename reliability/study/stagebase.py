@@ -52,6 +52,21 @@ class Stage:
         out = check(d)
         return None if out is None else {**out, "path": ctx.rel(d), "reused": False}
 
+    def _reused(self, ctx: Context, key: str, kind: str, dirs, check: Callable[[Path], dict | None],
+                inputs_of: Callable[[dict], dict | None], record: Callable[[dict], dict]) -> dict | None:
+        """An artifact of the search directories ``dirs`` made for ``key``: the first whose
+        check passes (``ctx.verified(kind, d, check)``) and whose own provenance
+        (``inputs_of`` its checked output) gives this stage's key; its ``record`` with
+        the path and ``reused``."""
+        for d in dirs:
+            out = ctx.verified(kind, d, check)
+            if out is None:
+                continue
+            derived = inputs_of(out)
+            if derived is not None and self.key(derived) == key:
+                return {**record(out), "path": ctx.rel(d), "reused": True}
+        return None
+
 
 def dataset_output(d: Path) -> dict | None:
     """A complete, intact dataset's record (its manifest's digest and its files' checksums

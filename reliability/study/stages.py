@@ -136,14 +136,9 @@ class GenerateStage(Stage):
         own = self._own(ctx, key, lambda d: self._strip(_dataset_output(d)))
         if own is not None:
             return own
-        for d in ctx.candidates.datasets():
-            out = ctx.verified("dataset", d, _dataset_output)
-            if out is None:
-                continue
-            derived = keys.generate_inputs_of_manifest(out["manifest"])
-            if derived is not None and self.key(derived) == key:
-                return {**self._strip(out), "path": ctx.rel(d), "reused": True}
-        return None
+        return self._reused(ctx, key, "dataset", ctx.candidates.datasets(), _dataset_output,
+                            lambda out: keys.generate_inputs_of_manifest(out["manifest"]),
+                            self._strip)
 
     def run(self, ctx, key, inputs):
         from highfidelity.runs.generate import run_design
@@ -235,14 +230,8 @@ class TrainStage(Stage):
         own = self._own(ctx, key, lambda d: self._strip(_model_output(d)))
         if own is not None:
             return own
-        for d in ctx.candidates.models():
-            out = ctx.verified("model", d, _model_output)
-            if out is None:
-                continue
-            derived = keys.train_inputs_of_model(out["meta"])
-            if derived is not None and self.key(derived) == key:
-                return {"digest": out["digest"], "path": ctx.rel(d), "reused": True}
-        return None
+        return self._reused(ctx, key, "model", ctx.candidates.models(), _model_output,
+                            lambda out: keys.train_inputs_of_model(out["meta"]), self._strip)
 
     def run(self, ctx, key, inputs):
         from highfidelity.runs.dataset import load_dataset

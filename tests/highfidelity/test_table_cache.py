@@ -19,6 +19,7 @@ import pytest
 from highfidelity.geometry.turnout import Turnout
 from highfidelity.solver import runner, table_cache
 from highfidelity.solver.runner import Solver
+from highfidelity.track.assembly import build_track
 from highfidelity.vehicle.case import Case
 from highfidelity.vehicle.presets import resolve_vehicle
 
@@ -38,18 +39,20 @@ def _arrays_equal(a, b) -> None:
 
 @pytest.fixture(scope="module")
 def built():
-    """The CRH2's profile tables on the default turnout, as this process's solver has them."""
+    """The CRH2's profile tables on the default turnout, as this process's solver has them,
+    and the default track's inputs to them (the entries' key)."""
     v = resolve_vehicle("crh2")
     t = Turnout.default()
-    return t, v, runner.contact_tables(t, v)
+    return table_cache.TrackInputs.of(build_track(t)), v, runner.contact_tables(t, v)
 
 
 def test_an_entry_gives_back_the_built_tables_and_the_same_passage(built, tmp_path, monkeypatch):
     """Stored and loaded: every kernel array and every rail table bit-identical; a short
     passage on a solver that loaded them equals, array for array, the passage on a solver
     with the built tables."""
-    t, v, cg = built
-    key = table_cache.entry_key(t, v, "profile")
+    inputs, v, cg = built
+    t = Turnout.default()
+    key = table_cache.entry_key(inputs, v, "profile")
     path = table_cache.store(tmp_path, key, cg)
     assert path is not None and path.parent == tmp_path
     loaded = table_cache.load(tmp_path, key)
@@ -91,8 +94,8 @@ print(len(cg.labels))
 def test_a_fresh_process_loads_the_tables_instead_of_building_them(built, tmp_path):
     """A new process (as ``frog simulate`` or a Dask worker is) with the entry on disk
     gets its tables without calling the build (which would exit it here)."""
-    t, v, cg = built
-    table_cache.store(tmp_path / "contact-tables", table_cache.entry_key(t, v, "profile"), cg)
+    inputs, v, cg = built
+    table_cache.store(tmp_path / "contact-tables", table_cache.entry_key(inputs, v, "profile"), cg)
     env = {**os.environ, table_cache.ENV_DIR: str(tmp_path)}
     r = subprocess.run([sys.executable, "-c", FRESH], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -100,19 +103,77 @@ def test_a_fresh_process_loads_the_tables_instead_of_building_them(built, tmp_pa
 
 
 def test_the_key_names_every_input_of_the_tables(built):
-    """Another turnout value, vehicle value or contact model is another entry; the same
-    inputs are the same entry."""
-    t, v, _ = built
+    """A turnout value the tables read (the nodes' layout, the steel's modulus, the
+    point-rail file), a vehicle value or the contact model is another entry; the same
+    inputs, or a turnout that differs only in a support's stiffness or damping, are the
+    same entry."""
+    inputs, v, _ = built
+    t = Turnout.default()
     name = table_cache._entry_name
-    base = name(table_cache.entry_key(t, v, "profile"))
-    assert base == name(table_cache.entry_key(Turnout.default(), resolve_vehicle("crh2"), "profile"))
-    other_t = dataclasses.replace(t, rail_pad_vertical_stiffness_n_per_m=2.0 * t.rail_pad_vertical_stiffness_n_per_m)
-    other_v = dataclasses.replace(v, wheel_radius_m=v.wheel_radius_m * 0.99)
-    assert len({base, name(table_cache.entry_key(other_t, v, "profile")),
-                name(table_cache.entry_key(t, other_v, "profile")),
-                name(table_cache.entry_key(t, v, "cone"))}) == 4
-    key = table_cache.entry_key(t, v, "profile")
-    assert key["solver_sources_sha256"] and key["vehicle_sha256"] and "numpy" in key
+
+    def key(turnout, vehicle=v, model="profile"):
+        return name(table_cache.entry_key(table_cache.TrackInputs.of(build_track(turnout)), vehicle, model))
+
+    base = name(table_cache.entry_key(inputs, v, "profile"))
+    assert base == key(Turnout.default(), resolve_vehicle("crh2"))
+    for field in ("rail_pad_vertical_stiffness_n_per_m", "plate_pad_vertical_damping_n_s_per_m",
+                  "fastener_lateral_stiffness_n_per_m", "bolt_vertical_stiffness_n_per_m"):
+        assert key(dataclasses.replace(t, **{field: 2.0 * getattr(t, field)})) == base, field
+    others = [key(dataclasses.replace(t, sleeper_spacing_m=0.62)),
+              key(dataclasses.replace(t, x_start_m=t.x_start_m - 0.6)),
+              key(dataclasses.replace(t, youngs_modulus_pa=0.99 * t.youngs_modulus_pa)),
+              key(t, dataclasses.replace(v, wheel_radius_m=v.wheel_radius_m * 0.99)),
+              key(t, v, "cone")]
+    assert len({base, *others}) == 1 + len(others)
+    k = table_cache.entry_key(inputs, v, "profile")
+    assert k["solver_sources_sha256"] and k["vehicle_sha256"] and "numpy" in k
+
+
+class _OnlyTheInputs:
+    """A track that has nothing but what :class:`table_cache.TrackInputs` names: the
+    contact rails' node x and DOFs and the turnout's Young's modulus and point-rail file.
+    Any other attribute the build would read raises AttributeError."""
+
+    class _Rail:
+        def __init__(self, rail):
+            for f in ("node_x_m", "dof_w", "dof_theta", "dof_v", "dof_psi"):
+                setattr(self, f, getattr(rail, f).copy())
+
+    class _Turnout:
+        def __init__(self, t):
+            self.youngs_modulus_pa = t.youngs_modulus_pa
+            self.point_geometry_path = t.point_geometry_path
+
+    def __init__(self, track):
+        from highfidelity.contact.arrays import CONTACT_RAILS
+
+        self._rails = {n: self._Rail(track.rail(n)) for n in CONTACT_RAILS}
+        self.turnout = self._Turnout(track.turnout)
+
+    def rail(self, name):
+        return self._rails[name]
+
+
+def test_the_tables_read_nothing_of_the_track_but_its_inputs(built):
+    """The key's claim (:class:`table_cache.TrackInputs`): the profile tables built on a
+    stand-in track with nothing but those inputs are the real track's tables, bit for bit
+    (reference: this process's tables of the default turnout).  A build that read any
+    other value of the track — a stiffness, a position — would fail on the stand-in."""
+    from highfidelity.contact.tables import build_contact_geometry
+    from highfidelity.geometry.point_rail import PointRailGeometry
+
+    _, v, cg = built
+    t = Turnout.default()
+    stand_in = _OnlyTheInputs(build_track(t))
+    got = build_contact_geometry(stand_in, PointRailGeometry.from_file(t.point_geometry_path), v)
+    _arrays_equal(cg.arrays, got.arrays)
+    assert got.labels == cg.labels and got.gap_reference_m == cg.gap_reference_m
+    # the cone model's build, the same way
+    from highfidelity.contact.cone import build_cone_contact_geometry
+
+    geom = PointRailGeometry.from_file(t.point_geometry_path)
+    _arrays_equal(build_cone_contact_geometry(build_track(t), geom, v).arrays,
+                  build_cone_contact_geometry(stand_in, geom, v).arrays)
 
 
 def test_a_damaged_entry_is_removed_and_a_foreign_one_is_not_used(tmp_path, caplog):

@@ -29,6 +29,7 @@ from highfidelity.runs.design import load_design
 from highfidelity.vehicle.presets import preset_file, resolve_vehicle, vehicle_digest
 from reliability.cli import main
 
+from ..cli import frog_json
 from ..passages import SHORT, settings_toml
 
 # The whole module runs the solver and trains in rounds (minutes on two cores): the slow
@@ -40,15 +41,6 @@ ROUNDS = ["--initial", "8", "--check-initial", "9", "--budget", "18", "--batch",
           "--candidates", "64", "--ensemble", "2", "--trials", "0", "--median-life-halfwidth", "0",
           "--check-error", "0"]
 
-
-def _cli(argv, capsys):
-    capsys.readouterr()
-    rc = main(argv)
-    cap = capsys.readouterr()
-    try:
-        return rc, json.loads(cap.out)
-    except ValueError:
-        return rc, cap.out + cap.err
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +120,7 @@ def test_another_definition_or_law_in_the_same_out_is_refused(adapted):
 
 def test_the_model_serves_life_and_is_refused_for_another_definition(adapted, capsys):
     d, wagon, _law, res = adapted
-    rc, got = _cli(["life", "--traffic", f"{wagon}=1500", "--model-dir", f"heavy-c70={res.model_path}",
+    rc, got = frog_json(["life", "--traffic", f"{wagon}=1500", "--model-dir", f"heavy-c70={res.model_path}",
                     "--samples", "2000", "--json"], capsys)
     assert rc == 0, got
     assert got["models"]["heavy-c70"]["vehicle_sha256"] == vehicle_digest(resolve_vehicle(wagon))

@@ -27,8 +27,8 @@ import pytest
 from highfidelity.inputs import INPUT_NAMES
 from highfidelity.runs.dataset import load_dataset
 from highfidelity.runs.design import load_design
-from reliability.cli import main
 
+from ...cli import frog_json
 from ...passages import settings_toml
 
 TINY = """\
@@ -79,15 +79,6 @@ ALL_STAGES = sorted([f"{v}/{k}/{s}" for v in VEHICLES for k in ("design", "gener
                     + ["life", "report"])
 
 
-def _cli(argv, capsys) -> tuple[int, dict | str]:
-    capsys.readouterr()
-    rc = main(argv)
-    cap = capsys.readouterr()
-    try:
-        return rc, json.loads(cap.out)
-    except ValueError:
-        return rc, cap.out + cap.err
-
 
 @pytest.fixture(scope="module")
 def first(tmp_path_factory, inprocess_scheduler):
@@ -103,7 +94,7 @@ def first(tmp_path_factory, inprocess_scheduler):
 
 
 def _status(d, capsys) -> dict:
-    rc, st = _cli(["study", "status", str(d), "--json"], capsys)
+    rc, st = frog_json(["study", "status", str(d), "--json"], capsys)
     assert rc == 0, st
     return st
 
@@ -153,7 +144,7 @@ def test_a_second_run_does_nothing(first, inprocess_scheduler, capsys):
     d, _a, _res = first
     model = d / "vehicles" / "freight" / "model" / "weights.safetensors"
     before = (model.stat().st_ino, model.stat().st_mtime_ns)
-    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
+    rc, res = frog_json(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
                    capsys)
     assert rc == 0, res
     assert res["ran"] == [] and {s["action"] for s in res["stages"].values()} == {"skipped"}
@@ -164,7 +155,7 @@ def test_a_second_run_does_nothing(first, inprocess_scheduler, capsys):
 def test_life_study_answers_from_the_studys_models(first, capsys):
     d, _a, _res = first
     life = json.loads((d / "life" / "life.json").read_text())
-    rc, got = _cli(["life", "--study", str(d), "--samples", "2000", "--json"], capsys)
+    rc, got = frog_json(["life", "--study", str(d), "--samples", "2000", "--json"], capsys)
     assert rc == 0, got
     assert got["traffic"] == life["traffic"]
     for lv, lev in life["levels"].items():
@@ -177,7 +168,7 @@ def test_life_study_answers_from_the_studys_models(first, capsys):
 def test_report_study_is_the_studys_report(first, tmp_path, capsys):
     d, _a, _res = first
     out = tmp_path / "rep"
-    rc, rep = _cli(["report", "--study", str(d), "--out", str(out), "--samples", "2000", "--json"], capsys)
+    rc, rep = frog_json(["report", "--study", str(d), "--out", str(out), "--samples", "2000", "--json"], capsys)
     assert rc == 0, rep
     assert rep["study"]["name"] == "tiny" and set(rep["vehicles"]) == set(VEHICLES)
     assert rep["validation"]["passed"] and set(rep["validation"]["vehicles"]) == set(VEHICLES)
@@ -193,7 +184,7 @@ def test_a_changed_turnout_value_reruns_from_generate(first, inprocess_scheduler
     assert {k: s for k, s in states.items() if k.endswith("/design")} == {f"{v}/design": "done" for v in VEHICLES}
     assert all(s == "stale" for k, s in states.items() if not k.endswith("/design"))
     old = json.loads((d / "study.json").read_text())["stages"]
-    rc, res = _cli(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
+    rc, res = frog_json(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
                    capsys)
     assert rc == 0, res
     assert sorted(res["ran"]) == [s for s in ALL_STAGES if "/design/" not in s]
@@ -218,7 +209,7 @@ def test_compare_against_the_two_life_files(first, tmp_path, capsys):
     if not _status(d, capsys)["done"]:
         pytest.skip("needs test_a_changed_turnout_value_reruns_from_generate first")
     csv = tmp_path / "cmp.csv"
-    rc, cmp = _cli(["compare", str(a), str(d), "--json", "--csv", str(csv), "--out", str(tmp_path / "f")],
+    rc, cmp = frog_json(["compare", str(a), str(d), "--json", "--csv", str(csv), "--out", str(tmp_path / "f")],
                    capsys)
     assert rc == 0, cmp
     assert cmp["format"] == "frog-fatigue/compare/1"
@@ -254,7 +245,7 @@ def test_compare_against_the_two_life_files(first, tmp_path, capsys):
     assert all(Path(p).is_file() for p in cmp["figures"].values())
     # the same comparison as a section of b's report, every number from report.json
     out = tmp_path / "rep"
-    rc, rep = _cli(["report", "--study", str(d), "--compare", str(a), "--out", str(out),
+    rc, rep = frog_json(["report", "--study", str(d), "--compare", str(a), "--out", str(out),
                     "--samples", "2000", "--json"], capsys)
     assert rc == 0, rep
     assert rep["comparison"]["levels"] == cmp["levels"]
@@ -273,7 +264,7 @@ def test_life_study_refuses_models_of_another_vehicle_definition_or_solver(first
     wagon.write_text(Path(preset_file("c70")).read_text().replace('name = "c70"', 'name = "heavy-c70"')
                      .replace("car_body_mass_kg = 86600.0", "car_body_mass_kg = 90000.0"))
     (a / "study.toml").write_text(TINY.replace('freight = "freight"\n', 'freight = "wagon.toml"\n', 1))
-    rc, err = _cli(["life", "--study", str(a)], capsys)
+    rc, err = frog_json(["life", "--study", str(a)], capsys)
     assert rc == 2 and err.count("\n") == 1, err
     assert err.startswith("frog: error: --study") and "another definition of vehicle 'freight'" in err
     (a / "study.toml").write_text(TINY)
@@ -285,7 +276,7 @@ def test_life_study_refuses_models_of_another_vehicle_definition_or_solver(first
     monkeypatch.setattr(highfidelity, "solver_source_digest", lambda: "0" * 64)
     keys._versions.cache_clear()
     try:
-        rc, err = _cli(["life", "--study", str(a)], capsys)
+        rc, err = frog_json(["life", "--study", str(a)], capsys)
     finally:
         monkeypatch.undo()
         keys._versions.cache_clear()

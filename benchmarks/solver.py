@@ -69,7 +69,8 @@ def _table_cache(solver) -> dict:
 
     from highfidelity.solver import table_cache
 
-    key = table_cache.entry_key(table_cache.TrackInputs.of(solver.track), solver.base_vehicle,
+    key = table_cache.entry_key(table_cache.TrackInputs.of(solver.track),
+                                table_cache.WheelInputs.of(solver.base_vehicle),
                                 solver.settings.contact_model)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()

@@ -44,7 +44,7 @@ from .numerics import (
 from .kernel_arrays import block_permutation, kernel_track_arrays, rail_permutation
 from .passage import Passage
 from .settings import CONTACT_MODELS, TRACK_INTEGRATORS, SolverSettings
-from .table_cache import DiskTables, TrackInputs, load_section_grid, store_section_grid
+from .table_cache import DiskTables, TrackInputs, WheelInputs, load_section_grid, store_section_grid
 
 log = logging.getLogger(__name__)
 
@@ -365,11 +365,12 @@ def _longest_flight_ms(out: Outputs, cont, record_dt: float) -> float:
     return round(longest * record_dt * 1e3, 3)
 
 
-#: Contact tables built in this process, by (the track's inputs to them, vehicle, contact
-#: model; :class:`.table_cache.TrackInputs`): solvers of the same vehicle on the same
-#: turnout — or on turnouts that differ only in values the tables do not read, such as
-#: the pads' stiffness — with any numerical settings (the reference and the fast
-#: configuration) share them instead of rebuilding them (≈ 17 s each on the project's
+#: Contact tables built in this process, by (the track's and the wheel's inputs to them,
+#: contact model; :class:`.table_cache.TrackInputs`, :class:`.table_cache.WheelInputs`):
+#: solvers of the same vehicle on the same turnout — or of vehicles and turnouts that
+#: differ only in values the tables do not read, such as a wagon's load or the pads'
+#: stiffness — with any numerical settings (the reference and the fast configuration)
+#: share them instead of rebuilding them (≈ 17 s each on the project's
 #: 2-core machine, 2026-12-21; 5.5 s in solver 0.2.0), and kept on disk for the next
 #: process (:mod:`.table_cache`: a fresh process loads them in ≈ 0.05 s).
 _CONTACT_TABLES: dict = DiskTables()
@@ -385,7 +386,8 @@ def _contact_tables(track: TrackModel, geometry, vehicle, model: str, plain_rail
 
     if plain_rail_dip is not None:
         return build()
-    key = (TrackInputs.of(track), vehicle, model)  # what the build reads of the track
+    # what the build reads of the track and of the vehicle (table_cache's notes)
+    key = (TrackInputs.of(track), WheelInputs.of(vehicle), model)
     if key not in _CONTACT_TABLES:
         if len(_CONTACT_TABLES) >= 8:  # a long study over many turnouts: keep the newest
             _CONTACT_TABLES.pop(next(iter(_CONTACT_TABLES)))

@@ -16,11 +16,12 @@ build and writes what was built, for every solver of every process.
 **What an entry is keyed by** (:func:`entry_key`): what the build reads of the track
 (:class:`TrackInputs`: the contact rails' nodes and DOFs, the rail steel's Young's modulus
 and the point-rail geometry file by its content — not the pads' or fasteners' stiffness
-and damping, which the tables do not depend on), the vehicle's digest (:func:`highfidelity.vehicle.
-presets.vehicle_digest`: every value, a CSV wheel profile by its points), the contact model,
-the SHA-256 of the solver sources' bytes (:data:`highfidelity.SOLVER_SOURCES`: the table
-code and its data files; stricter than the source digest, which skips comments, and
-computed in milliseconds) and the numeric libraries' versions.  A change to any of them is another
+and damping, which the tables do not depend on) and of the vehicle (:class:`WheelInputs`:
+its wheel — profile, radius, tape circles, the wheel steel — not its masses, suspension
+or speed), the contact model, the SHA-256 of the solver sources' bytes
+(:data:`highfidelity.SOLVER_SOURCES`: the table code and its data files; stricter than
+the source digest, which skips comments, and computed in milliseconds) and the numeric
+libraries' versions.  A change to any of them is another
 key: an entry is never reused for tables it is not, and old entries are left to the size
 limit.
 
@@ -60,7 +61,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "cache_dir", "decode", "encode", "entry_key",
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "WheelInputs", "cache_dir", "decode", "encode", "entry_key",
            "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
            "store_filter_design"]
 
@@ -153,14 +154,43 @@ class TrackInputs:
         return cls(h.hexdigest(), float(t.youngs_modulus_pa), _file_sha256(t.point_geometry_path))
 
 
-def entry_key(inputs: TrackInputs, vehicle, model: str) -> dict[str, Any]:
-    """What an entry is the tables of (see the module notes): a JSON-able dict of the
-    track's inputs (:class:`TrackInputs`), the vehicle, the contact model and the
-    process's sources and versions."""
-    from ..vehicle.presets import vehicle_digest
+@dataclasses.dataclass(frozen=True)
+class WheelInputs:
+    """What the contact tables' build reads of a vehicle — the vehicle's part of an
+    entry's key and of the solver's memo key: its wheel (the profile — a packaged one or
+    ``cone`` by name, a CSV file by its content —, the cone's conicity, the tape circles'
+    half spacing, the rolling radius, the wheel steel's modulus and Poisson ratio).
+    Nothing else of the vehicle (masses, suspension, speed, the other inputs) enters the
+    tables, so vehicles with the same wheels share them (the empty and the loaded C70,
+    a fleet's wagons of other loads).  Checked like :class:`TrackInputs`, on a stand-in
+    vehicle that has nothing but these values."""
 
-    return {"format": CACHE_FORMAT, "model": model, "track": dataclasses.asdict(inputs),
-            "vehicle_sha256": vehicle_digest(vehicle), **_process_versions()}
+    wheel_profile: str
+    wheel_conicity: float | None
+    tape_circle_half_spacing_m: float
+    wheel_radius_m: float
+    wheel_young_modulus_pa: float
+    wheel_poisson: float
+
+    @classmethod
+    def of(cls, vehicle) -> "WheelInputs":
+        from ..geometry.profiles import WHEEL_PROFILES
+
+        profile = vehicle.wheel_profile
+        if profile not in WHEEL_PROFILES and profile != "cone":  # a CSV file: by content
+            profile = "sha256:" + _file_sha256(profile)
+        c = vehicle.wheel_conicity
+        return cls(profile, None if c is None else float(c), float(vehicle.tape_circle_half_spacing_m),
+                   float(vehicle.wheel_radius_m), float(vehicle.wheel_young_modulus_pa),
+                   float(vehicle.wheel_poisson))
+
+
+def entry_key(track: TrackInputs, wheel: WheelInputs, model: str) -> dict[str, Any]:
+    """What an entry is the tables of (see the module notes): a JSON-able dict of the
+    track's and the wheel's inputs (:class:`TrackInputs`, :class:`WheelInputs`), the
+    contact model and the process's sources and versions."""
+    return {"format": CACHE_FORMAT, "model": model, "track": dataclasses.asdict(track),
+            "wheel": dataclasses.asdict(wheel), **_process_versions()}
 
 
 def _entry_name(key: dict[str, Any]) -> str:
@@ -375,8 +405,8 @@ def _grid_entry_key(geometry) -> dict[str, Any]:
 
 
 class DiskTables(dict):
-    """The solver's per-process memo of contact tables (``(TrackInputs, vehicle, model)``
-    → tables), backed by the cache directory: a key not in memory is looked for on disk
+    """The solver's per-process memo of contact tables (``(TrackInputs, WheelInputs,
+    model)`` → tables), backed by the cache directory: a key not in memory is looked for on disk
     (``in``), and tables put in are also written there.  The memo's own eviction
     (``pop``) is the solver's and leaves the disk alone."""
 
@@ -398,7 +428,7 @@ class DiskTables(dict):
         if tables is None:
             return False
         dict.__setitem__(self, key, tables)
-        log.info("contact tables of %s (%s) loaded from %s in %.2f s", key[1].name, key[2], d,
+        log.info("contact tables of the %s wheel (%s) loaded from %s in %.2f s", key[1].wheel_profile, key[2], d,
                  time.perf_counter() - t0)
         return True
 

@@ -52,7 +52,7 @@ def test_an_entry_gives_back_the_built_tables_and_the_same_passage(built, tmp_pa
     with the built tables."""
     inputs, v, cg = built
     t = Turnout.default()
-    key = table_cache.entry_key(inputs, v, "profile")
+    key = table_cache.entry_key(inputs, table_cache.WheelInputs.of(v), "profile")
     path = table_cache.store(tmp_path, key, cg)
     assert path is not None and path.parent == tmp_path
     loaded = table_cache.load(tmp_path, key)
@@ -95,7 +95,7 @@ def test_a_fresh_process_loads_the_tables_instead_of_building_them(built, tmp_pa
     """A new process (as ``frog simulate`` or a Dask worker is) with the entry on disk
     gets its tables without calling the build (which would exit it here)."""
     inputs, v, cg = built
-    table_cache.store(tmp_path / "contact-tables", table_cache.entry_key(inputs, v, "profile"), cg)
+    table_cache.store(tmp_path / "contact-tables", table_cache.entry_key(inputs, table_cache.WheelInputs.of(v), "profile"), cg)
     env = {**os.environ, table_cache.ENV_DIR: str(tmp_path)}
     r = subprocess.run([sys.executable, "-c", FRESH], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -104,29 +104,35 @@ def test_a_fresh_process_loads_the_tables_instead_of_building_them(built, tmp_pa
 
 def test_the_key_names_every_input_of_the_tables(built):
     """A turnout value the tables read (the nodes' layout, the steel's modulus, the
-    point-rail file), a vehicle value or the contact model is another entry; the same
-    inputs, or a turnout that differs only in a support's stiffness or damping, are the
-    same entry."""
+    point-rail file), a wheel value or the contact model is another entry; the same
+    inputs, a turnout that differs only in a support's stiffness or damping, or a vehicle
+    that differs only off its wheels (masses, speed), are the same entry."""
     inputs, v, _ = built
     t = Turnout.default()
     name = table_cache._entry_name
 
     def key(turnout, vehicle=v, model="profile"):
-        return name(table_cache.entry_key(table_cache.TrackInputs.of(build_track(turnout)), vehicle, model))
+        return name(table_cache.entry_key(table_cache.TrackInputs.of(build_track(turnout)),
+                                          table_cache.WheelInputs.of(vehicle), model))
 
-    base = name(table_cache.entry_key(inputs, v, "profile"))
+    base = key(t)
     assert base == key(Turnout.default(), resolve_vehicle("crh2"))
     for field in ("rail_pad_vertical_stiffness_n_per_m", "plate_pad_vertical_damping_n_s_per_m",
                   "fastener_lateral_stiffness_n_per_m", "bolt_vertical_stiffness_n_per_m"):
         assert key(dataclasses.replace(t, **{field: 2.0 * getattr(t, field)})) == base, field
+    for field in ("car_body_mass_kg", "nominal_speed_m_per_s"):
+        assert key(t, dataclasses.replace(v, **{field: 0.9 * getattr(v, field)})) == base, field
+    assert key(t, resolve_vehicle("c70-empty")) == key(t, resolve_vehicle("c70"))  # same wheels
     others = [key(dataclasses.replace(t, sleeper_spacing_m=0.62)),
               key(dataclasses.replace(t, x_start_m=t.x_start_m - 0.6)),
               key(dataclasses.replace(t, youngs_modulus_pa=0.99 * t.youngs_modulus_pa)),
               key(t, dataclasses.replace(v, wheel_radius_m=v.wheel_radius_m * 0.99)),
+              key(t, dataclasses.replace(v, wheel_poisson=0.29)),
+              key(t, resolve_vehicle("c70")),
               key(t, v, "cone")]
     assert len({base, *others}) == 1 + len(others)
-    k = table_cache.entry_key(inputs, v, "profile")
-    assert k["solver_sources_sha256"] and k["vehicle_sha256"] and "numpy" in k
+    k = table_cache.entry_key(inputs, table_cache.WheelInputs.of(v), "profile")
+    assert k["solver_sources_sha256"] and k["wheel"]["wheel_profile"] == v.wheel_profile and "numpy" in k
 
 
 class _OnlyTheInputs:
@@ -154,18 +160,28 @@ class _OnlyTheInputs:
         return self._rails[name]
 
 
-def test_the_tables_read_nothing_of_the_track_but_its_inputs(built):
-    """The key's claim (:class:`table_cache.TrackInputs`): the profile tables built on a
-    stand-in track with nothing but those inputs are the real track's tables, bit for bit
-    (reference: this process's tables of the default turnout).  A build that read any
-    other value of the track — a stiffness, a position — would fail on the stand-in."""
+class _OnlyTheWheel:
+    """A vehicle that has nothing but what :class:`table_cache.WheelInputs` names."""
+
+    def __init__(self, v):
+        for f in dataclasses.fields(table_cache.WheelInputs):
+            setattr(self, f.name, getattr(v, f.name))
+
+
+def test_the_tables_read_nothing_of_the_track_and_vehicle_but_their_inputs(built):
+    """The key's claim (:class:`table_cache.TrackInputs`, :class:`table_cache.WheelInputs`):
+    the profile tables built on a stand-in track and vehicle with nothing but those inputs
+    are the real ones' tables, bit for bit (reference: this process's tables of the CRH2
+    on the default turnout), and so are the cone model's.  A build that read any other
+    value — a stiffness, a position, a mass — would fail on the stand-ins."""
     from highfidelity.contact.tables import build_contact_geometry
     from highfidelity.geometry.point_rail import PointRailGeometry
 
     _, v, cg = built
     t = Turnout.default()
     stand_in = _OnlyTheInputs(build_track(t))
-    got = build_contact_geometry(stand_in, PointRailGeometry.from_file(t.point_geometry_path), v)
+    wheel = _OnlyTheWheel(v)
+    got = build_contact_geometry(stand_in, PointRailGeometry.from_file(t.point_geometry_path), wheel)
     _arrays_equal(cg.arrays, got.arrays)
     assert got.labels == cg.labels and got.gap_reference_m == cg.gap_reference_m
     # the cone model's build, the same way
@@ -173,7 +189,7 @@ def test_the_tables_read_nothing_of_the_track_but_its_inputs(built):
 
     geom = PointRailGeometry.from_file(t.point_geometry_path)
     _arrays_equal(build_cone_contact_geometry(build_track(t), geom, v).arrays,
-                  build_cone_contact_geometry(stand_in, geom, v).arrays)
+                  build_cone_contact_geometry(stand_in, geom, wheel).arrays)
 
 
 def test_a_damaged_entry_is_removed_and_a_foreign_one_is_not_used(tmp_path, caplog):

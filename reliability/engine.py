@@ -80,7 +80,7 @@ from numba import get_num_threads, njit, prange
 from highfidelity.params import ParameterError, check_number
 
 from .distributions import InputDistribution
-from .mix import accumulate_mix, log10_sum_table, store_tally, tally_row
+from .mix import accumulate_mix, log10_sum_table, store_tally, tally_buffers, tally_row
 from .sampling import SeedLike, UnitStream, _check_method
 from .sn import LifeSettings, TrafficMix
 
@@ -177,11 +177,7 @@ def _section_rows(s, j0, j1, c, logn, omit, q_lo, inv_w, thr, hist, ext, cnt, pb
     w = j1 - j0
     n_thr = thr.shape[0]
     top = hist.shape[1] - 2.0
-    v = np.empty(w)
-    b = np.empty(w, dtype=np.uint32)
-    lo = ext[j0:j1, 0].copy()
-    hi = ext[j0:j1, 1].copy()
-    ct = np.zeros((n_thr, w), dtype=np.int64)
+    v, b, lo, hi, ct = tally_buffers(ext, j0, j1, n_thr)
     bad = 0
     for i in range(n):
         best = -np.inf

@@ -71,6 +71,16 @@ def log10_sum_pairs(a, b, tab, out):
 
 
 @njit(cache=True)
+def tally_buffers(ext, j0, j1, n_thr):
+    """The per-part buffers of :func:`tally_row` for sections j0 … j1 − 1: a row's q and
+    bins (w,), the running extremes started from ``ext`` and the threshold counts
+    (n_thr, w)."""
+    w = j1 - j0
+    return (np.empty(w), np.empty(w, dtype=np.uint32), ext[j0:j1, 0].copy(), ext[j0:j1, 1].copy(),
+            np.zeros((n_thr, w), dtype=np.int64))
+
+
+@njit(cache=True)
 def tally_row(v, b, j0, hist, lo, hi, thr, ct):
     """One row's damage indices ``v`` (w,) of sections j0 … j0 + w − 1 and their bins
     ``b``: into the histogram rows ``hist[j0 + jj]``, the running extremes ``lo``, ``hi``
@@ -114,11 +124,7 @@ def _mix_rows(s, j0, j1, logn, c, omit, q_lo, inv_w, thr, hist, ext, cnt, pbest,
     w = j1 - j0
     n_thr = thr.shape[0]
     top = hist.shape[1] - 2.0
-    v = np.empty(w)
-    b = np.empty(w, dtype=np.uint32)
-    lo = ext[j0:j1, 0].copy()
-    hi = ext[j0:j1, 1].copy()
-    ct = np.zeros((n_thr, w), dtype=np.int64)
+    v, b, lo, hi, ct = tally_buffers(ext, j0, j1, n_thr)
     bad = 0
     for i in range(n):
         best = -np.inf

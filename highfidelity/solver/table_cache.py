@@ -10,8 +10,8 @@ lateral offset) takes ≈ 17 s on the project's 2-core machine, against ≈ 1 s 
 passage itself; every fresh process paid it — ``frog simulate``, each Dask worker of
 ``frog generate`` / ``validate`` / ``adapt`` / ``study run``.  The solver keeps the tables
 it built in a per-process memo (``highfidelity.solver.runner._CONTACT_TABLES``, keyed by
-the track's inputs, vehicle and contact model), a :class:`DiskTables`: it also looks on disk before a
-build and writes what was built, for every solver of every process.
+the track's and the wheel's inputs and the contact model), a :class:`DiskTables`: it also
+looks on disk before a build and writes what was built, for every solver of every process.
 
 **What an entry is keyed by** (:func:`entry_key`): what the build reads of the track
 (:class:`TrackInputs`: the contact rails' nodes and DOFs, the rail steel's Young's modulus
@@ -21,9 +21,8 @@ its wheel — profile, radius, tape circles, the wheel steel — not its masses,
 or speed), the contact model, the SHA-256 of the solver sources' bytes
 (:data:`highfidelity.SOLVER_SOURCES`: the table code and its data files; stricter than
 the source digest, which skips comments, and computed in milliseconds) and the numeric
-libraries' versions.  A change to any of them is another
-key: an entry is never reused for tables it is not, and old entries are left to the size
-limit.
+libraries' versions.  A change to any of them is another key: an entry is never reused
+for tables it is not, and old entries are left to the size limit.
 
 **Exactness.**  An entry is the :class:`~highfidelity.contact.tables.ContactGeometry` (or
 the cone model's) as one ``.npz`` (``allow_pickle=False``: every array with its dtype and
@@ -61,8 +60,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "WheelInputs", "cache_dir", "decode", "encode", "entry_key",
-           "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
+__all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "WheelInputs", "cache_dir",
+           "decode", "encode", "entry_key", "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
            "store_filter_design"]
 
 log = logging.getLogger(__name__)
@@ -180,9 +179,9 @@ class WheelInputs:
         if profile not in WHEEL_PROFILES and profile != "cone":  # a CSV file: by content
             profile = "sha256:" + _file_sha256(profile)
         c = vehicle.wheel_conicity
-        return cls(profile, None if c is None else float(c), float(vehicle.tape_circle_half_spacing_m),
-                   float(vehicle.wheel_radius_m), float(vehicle.wheel_young_modulus_pa),
-                   float(vehicle.wheel_poisson))
+        return cls(profile, None if c is None else float(c),
+                   float(vehicle.tape_circle_half_spacing_m), float(vehicle.wheel_radius_m),
+                   float(vehicle.wheel_young_modulus_pa), float(vehicle.wheel_poisson))
 
 
 def entry_key(track: TrackInputs, wheel: WheelInputs, model: str) -> dict[str, Any]:
@@ -406,8 +405,8 @@ def _grid_entry_key(geometry) -> dict[str, Any]:
 
 class DiskTables(dict):
     """The solver's per-process memo of contact tables (``(TrackInputs, WheelInputs,
-    model)`` → tables), backed by the cache directory: a key not in memory is looked for on disk
-    (``in``), and tables put in are also written there.  The memo's own eviction
+    model)`` → tables), backed by the cache directory: a key not in memory is looked for
+    on disk (``in``), and tables put in are also written there.  The memo's own eviction
     (``pop``) is the solver's and leaves the disk alone."""
 
     def __init__(self, *args, directory: Path | None = None):
@@ -428,8 +427,8 @@ class DiskTables(dict):
         if tables is None:
             return False
         dict.__setitem__(self, key, tables)
-        log.info("contact tables of the %s wheel (%s) loaded from %s in %.2f s", key[1].wheel_profile, key[2], d,
-                 time.perf_counter() - t0)
+        log.info("contact tables of the %s wheel (%s) loaded from %s in %.2f s",
+                 key[1].wheel_profile, key[2], d, time.perf_counter() - t0)
         return True
 
     def __setitem__(self, key, tables) -> None:

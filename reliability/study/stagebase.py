@@ -52,8 +52,9 @@ class Stage:
         out = check(d)
         return None if out is None else {**out, "path": ctx.rel(d), "reused": False}
 
-    def _reused(self, ctx: Context, key: str, kind: str, dirs, check: Callable[[Path], dict | None],
-                inputs_of: Callable[[dict], dict | None], record: Callable[[dict], dict]) -> dict | None:
+    def _reused(self, ctx: Context, key: str, kind: str, dirs,
+                check: Callable[[Path], dict | None], inputs_of: Callable[[dict], dict | None],
+                record: Callable[[dict], dict]) -> dict | None:
         """An artifact of the search directories ``dirs`` made for ``key``: the first whose
         check passes (``ctx.verified(kind, d, check)``) and whose own provenance
         (``inputs_of`` its checked output) gives this stage's key; its ``record`` with

@@ -132,7 +132,8 @@ def test_the_key_names_every_input_of_the_tables(built):
               key(t, v, "cone")]
     assert len({base, *others}) == 1 + len(others)
     k = table_cache.entry_key(inputs, table_cache.WheelInputs.of(v), "profile")
-    assert k["solver_sources_sha256"] and k["wheel"]["wheel_profile"] == v.wheel_profile and "numpy" in k
+    assert k["solver_sources_sha256"] and "numpy" in k
+    assert k["wheel"]["wheel_profile"] == v.wheel_profile
 
 
 class _OnlyTheInputs:
@@ -174,6 +175,7 @@ def test_the_tables_read_nothing_of_the_track_and_vehicle_but_their_inputs(built
     are the real ones' tables, bit for bit (reference: this process's tables of the CRH2
     on the default turnout), and so are the cone model's.  A build that read any other
     value — a stiffness, a position, a mass — would fail on the stand-ins."""
+    from highfidelity.contact.cone import build_cone_contact_geometry
     from highfidelity.contact.tables import build_contact_geometry
     from highfidelity.geometry.point_rail import PointRailGeometry
 
@@ -181,13 +183,11 @@ def test_the_tables_read_nothing_of_the_track_and_vehicle_but_their_inputs(built
     t = Turnout.default()
     stand_in = _OnlyTheInputs(build_track(t))
     wheel = _OnlyTheWheel(v)
-    got = build_contact_geometry(stand_in, PointRailGeometry.from_file(t.point_geometry_path), wheel)
+    geom = PointRailGeometry.from_file(t.point_geometry_path)
+    got = build_contact_geometry(stand_in, geom, wheel)
     _arrays_equal(cg.arrays, got.arrays)
     assert got.labels == cg.labels and got.gap_reference_m == cg.gap_reference_m
     # the cone model's build, the same way
-    from highfidelity.contact.cone import build_cone_contact_geometry
-
-    geom = PointRailGeometry.from_file(t.point_geometry_path)
     _arrays_equal(build_cone_contact_geometry(build_track(t), geom, v).arrays,
                   build_cone_contact_geometry(stand_in, geom, wheel).arrays)
 

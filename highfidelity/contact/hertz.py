@@ -114,8 +114,17 @@ def _hertz_shape(ratio: np.ndarray):
 
         C_max / C_min = (K − D) / (k² D),   D = (K − E)/e² = R_D(0, k², 1)/3.
 
-    Vectorised bisection on ln k.  Returns (k, K, D).
+    Vectorised bisection on ln k, once per distinct ratio (a contact table repeats many:
+    the same head shape and wheel curvature at many x; every operation is elementwise, so
+    an entry's value does not depend on the others).  Returns (k, K, D).
     """
+    distinct, back = np.unique(ratio.ravel(), return_inverse=True)
+    back = back.ravel()
+    return tuple(a[back].reshape(ratio.shape) for a in _hertz_shape_distinct(distinct))
+
+
+def _hertz_shape_distinct(ratio: np.ndarray):
+    """:func:`_hertz_shape` for a 1-D array (of distinct ratios)."""
     lo = np.full(ratio.shape, _LNK_MIN)
     hi = np.zeros(ratio.shape)
     for _ in range(_BISECTION_STEPS):

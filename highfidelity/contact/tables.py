@@ -304,9 +304,12 @@ def build_contact_geometry(track: TrackModel, geom: PointRailGeometry, vehicle: 
         dip = plain_rail_dip if name == "plain" else None
         xs = _rail_x_grid(name, track, geom, dip)
         cols = [[] for _ in range(6)]
+        seen = {}  # the same head at the same place (e.g. the point rail at full width)
         for x in xs:
             head, cy = rail_heads_at(name, float(x), geom)
-            for c, v in zip(cols, tabulate_rail(head, cy, side, wheel, tape, r0)):
+            if (head, cy) not in seen:
+                seen[head, cy] = tabulate_rail(head, cy, side, wheel, tape, r0)
+            for c, v in zip(cols, seen[head, cy]):
                 c.append(v)
         gap, yc, tg, rad, kw, kr = (np.array(c) for c in cols)
         if dip is not None:

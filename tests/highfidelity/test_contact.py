@@ -156,6 +156,20 @@ def test_hertz_vectorised():
                                    rtol=1e-13)
 
 
+
+def test_hertz_repeated_geometries_equal_each_one_alone():
+    """A 2-D array of geometries with many repeats (as a contact table has: the shape is
+    solved once per distinct curvature ratio) gives, entry by entry, bit for bit what a
+    scalar call for that entry alone gives (reference: the scalar calls)."""
+    rng = np.random.default_rng(3)
+    crown = rng.choice([0.08, 0.3, 0.5, 2.0], size=(7, 9))
+    wheel = rng.choice([math.inf, 0.4, -3.0], size=(7, 9))
+    hc = hertz_constants(np.full((7, 9), 0.43), wheel, crown)
+    assert hc.a1.shape == (7, 9)
+    for i, j in np.ndindex(7, 9):
+        s = hertz_constants(0.43, wheel[i, j], crown[i, j])
+        assert (hc.a1[i, j], hc.b1[i, j], hc.c_hertz[i, j]) == (s.a1, s.b1, s.c_hertz)
+
 def test_hertz_kernels():
     """Kernels: zero force when contact is lost; stiffness is dN/dδ (central difference)."""
     c = 9.2e10

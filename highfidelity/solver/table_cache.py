@@ -61,8 +61,8 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["ENV_DIR", "MAX_ENTRIES", "DiskTables", "TrackInputs", "WheelInputs", "cache_dir",
-           "decode", "encode", "entry_key", "load", "store", "load_section_grid", "store_section_grid", "load_filter_design",
-           "store_filter_design"]
+           "decode", "encode", "entry_key", "load", "store", "load_section_grid",
+           "store_section_grid", "load_filter_design", "store_filter_design"]
 
 log = logging.getLogger(__name__)
 

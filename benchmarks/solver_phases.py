@@ -58,9 +58,10 @@ def _rep_contact(u, q, qd, t, veh, cont, sim, at, av, normal, lateral, tang, upd
 @njit(cache=True)
 def _rep_stress(stress, s0, s1, u, normal, wx, cont, out, n):
     active = np.zeros(cont.cand_ws.size, dtype=np.int64)
+    sig = np.zeros(stress.dofs.shape[0])
     for _ in range(n):
         na = loaded_candidates(stress, cont, normal, active)
-        section_peaks(stress, s0, s1, u, normal, wx, active, na, out, 0, False, 0)
+        section_peaks(stress, s0, s1, u, normal, wx, active, na, out, 0, False, 0, sig)
 
 
 @njit(cache=True)

@@ -28,10 +28,13 @@ import math
 import numpy as np
 from numba import get_num_threads, njit, prange
 
+from highfidelity.kernel_cache import guard
 from highfidelity.inputs import INPUT_NAMES, RANDOM_INPUTS, TRUNCATION_SIGMA, InputLaw
 from highfidelity.params import ParameterError, check_number, did_you_mean
 
 from .sampling import SeedLike, UnitStream
+
+guard(__file__, depends_on=("highfidelity",))  # numba's cache current (kernel_cache)
 
 __all__ = ["InputDistribution", "ndtri_as241"]
 

@@ -77,12 +77,15 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 from numba import get_num_threads, njit, prange
 
+from highfidelity.kernel_cache import guard
 from highfidelity.params import ParameterError, check_number
 
 from .distributions import InputDistribution
 from .mix import accumulate_mix, log10_sum_table, store_tally, tally_buffers, tally_row
 from .sampling import SeedLike, UnitStream, _check_method
 from .sn import LifeSettings, TrafficMix
+
+guard(__file__, depends_on=("highfidelity",))  # numba's cache current (kernel_cache)
 
 __all__ = [
     "LifeResult",

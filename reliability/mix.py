@@ -29,6 +29,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from highfidelity.kernel_cache import guard
+
+guard(__file__, depends_on=("highfidelity",))  # numba's cache current (kernel_cache)
+
 __all__ = ["LSE_NODES_PER_DECADE", "LSE_MAX_DECADES", "log10_sum_table", "accumulate_mix",
            "log10_sum_pairs"]
 

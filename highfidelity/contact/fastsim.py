@@ -13,8 +13,11 @@ from numba import njit
 
 from highfidelity.params import ParameterError, check_number
 
+from ..kernel_cache import guard
 from .hertz import POISSON, YOUNG_MODULUS_PA
 from .kalker import KalkerCoefficients, kalker_coefficients
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = ["fastsim", "CreepForces", "creep_forces", "FASTSIM_NX", "FASTSIM_NY"]
 

@@ -12,9 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from ..kernel_cache import guard
 from scipy.special import elliprd, elliprf
 
 from highfidelity.params import ParameterError, check_number
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = ["HertzConstants", "hertz_constants", "hertz_force", "hertz_stiffness",
            "hertz_semi_axes", "YOUNG_MODULUS_PA", "POISSON"]

@@ -13,10 +13,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..kernel_cache import guard
 from ..contact.arrays import CONTACT_CONE
 from ..contact.fastsim import fastsim
 from ..contact.hertz import hertz_force
 from ..track.beam import hermite_shape
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = ["contact_forces"]
 

@@ -28,9 +28,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..kernel_cache import guard
 from ..track.stress import fixed_end_moment_kernel
 from .contact_kernel import contact_forces
-from .track_kernels import TrackArrays, apply_ties, imex_accelerations, track_forces
+from .track_kernels import (
+    G_LANES, TrackArrays, apply_ties, imex_accelerations, track_forces,
+)
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = [
     "ZHAI_PSI", "ZHAI_PHI", "TRACK_ZHAI", "TRACK_IMEX", "imex_predict", "imex_accelerations",
@@ -83,12 +88,19 @@ class VehicleArrays(NamedTuple):
 
 class StressArrays(NamedTuple):
     dofs: np.ndarray  # (ns, nd)
-    coefs: np.ndarray  # (ns, nd) σ = Σ coef·u[dof]
+    coefs: np.ndarray  # (ns, nd) σ = Σ coef·u[dof], over the first nterms[s] terms
+    nterms: np.ndarray  # (ns,) the non-zero terms, first in each row (in their order)
     load_rail: int  # contact-rail index whose wheel loads enter the sections' elements
     elem_x0: np.ndarray  # (ns,) element start x; elem_len 0 = no load term
     elem_len: np.ndarray
     local_x: np.ndarray  # (ns,) section's distance from the element start
     z_over_i: np.ndarray  # (ns,) z/I at the section, 1/m³
+    # the sections with a load term (elem_len > 0) in ascending elem_x0 (stable), their
+    # elem_x0 so ordered, and the longest such element: where to look for the sections
+    # whose element a wheel stands on (:func:`section_peaks`)
+    load_order: np.ndarray
+    load_x0: np.ndarray
+    load_len_max: float
 
 
 class SimSettings(NamedTuple):
@@ -228,32 +240,49 @@ def loaded_candidates(stress, cont, normal, active):
 
 
 @njit(cache=True)
-def section_peaks(stress, s0, s1, u, normal, wx, active, na, out, rec, recording, n_hist):
+def section_peaks(stress, s0, s1, u, normal, wx, active, na, out, rec, recording, n_hist,
+                  sig):
     """Rail-bottom stress of sections s0 … s1 − 1 at this step — the nodal map plus the
     moment of the wheels standing on the section's element (statics of the loaded
     element; ``active[:na]`` the loaded candidates on the load rail,
-    :func:`loaded_candidates`) — into their peaks and, when recording, the history.
+    :func:`loaded_candidates`) — into their peaks and, when recording, the history
+    (``sig``: scratch, one per section).
 
-    One loop, no call per section: a numba call per section passes the tuples' arrays
-    as arguments and cost 20× the arithmetic (measured)."""
+    The map first, for every section; then, per loaded wheel, the moment at the sections
+    whose element holds it — found in ``stress.load_order`` by the element starts (a
+    superset: those that start at most ``load_len_max`` + 1 mm before the wheel and not
+    after it), each kept by the element's own test ``0 ≤ x − x0 < L`` — so that a
+    section's terms are added in the order of the wheels, as in one loop over the
+    sections and the wheels (the same bits), without testing every section against
+    every wheel.  No call per section: a numba call per section passes the tuples'
+    arrays as arguments and cost 20× the arithmetic (measured)."""
     for s in range(s0, s1):
-        sig = 0.0
-        for j in range(stress.dofs.shape[1]):
-            sig += stress.coefs[s, j] * u[stress.dofs[s, j]]
-        le = stress.elem_len[s]
-        if le > 0.0:
-            for i in range(na):
-                c = active[i]
-                a = wx[c] - stress.elem_x0[s]
-                if a >= 0.0 and a < le:
-                    sig += (stress.z_over_i[s] * normal[c]
-                            * fixed_end_moment_kernel(stress.local_x[s], a, le))
-        if sig > out.peak_max[s]:
-            out.peak_max[s] = sig
-        if sig < out.peak_min[s]:
-            out.peak_min[s] = sig
+        acc = 0.0
+        for j in range(stress.nterms[s]):  # the zero terms, skipped, add ±0: no bit
+            acc += stress.coefs[s, j] * u[stress.dofs[s, j]]
+        sig[s] = acc
+    for i in range(na):
+        c = active[i]
+        x = wx[c]
+        lo = np.searchsorted(stress.load_x0, x - stress.load_len_max - 1e-3)
+        hi = np.searchsorted(stress.load_x0, x, side="right")
+        for k in range(lo, hi):
+            s = stress.load_order[k]
+            if s < s0 or s >= s1:
+                continue
+            le = stress.elem_len[s]
+            a = x - stress.elem_x0[s]
+            if a >= 0.0 and a < le:
+                sig[s] += (stress.z_over_i[s] * normal[c]
+                           * fixed_end_moment_kernel(stress.local_x[s], a, le))
+    for s in range(s0, s1):
+        v = sig[s]
+        if v > out.peak_max[s]:
+            out.peak_max[s] = v
+        if v < out.peak_min[s]:
+            out.peak_min[s] = v
         if recording and s < n_hist:
-            out.stress[rec, s] = sig
+            out.stress[rec, s] = v
 
 
 @njit(cache=True)
@@ -323,7 +352,7 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
     at = np.zeros(u.size)
     av = np.zeros(q.size)
     at_prev = np.zeros(u.size)
-    fs = np.zeros(track.g_dofs.size)
+    fs = np.zeros(track.g_dofs.size + G_LANES)  # imex_accelerations' scratch
     av_prev = np.zeros(q.size)
     normal = np.zeros(nc)
     lateral = np.zeros(nc)
@@ -332,6 +361,7 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
     wheel_n = np.zeros(8)
     wx = np.zeros(nc)
     active = np.zeros(nc, dtype=np.int64)
+    sig = np.zeros(ns)
     for s in range(ns):
         out.peak_max[s] = -np.inf
         out.peak_min[s] = np.inf
@@ -356,10 +386,10 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
         wheel_positions(q, t, veh, cont, sim, wx)
         na = loaded_candidates(stress, cont, normal, active)
         section_peaks(stress, 0, sim.n_every_step, u, normal, wx, active, na, out, rec,
-                      recording, sim.n_hist)
+                      recording, sim.n_hist, sig)
         if recording:
             section_peaks(stress, sim.n_every_step, ns, u, normal, wx, active, na, out, rec,
-                          recording, sim.n_hist)
+                          recording, sim.n_hist, sig)
         # loss of contact per wheel (wheel 2·ws + 1 is the right one)
         if wheels_off(cont, normal, wheel_n, lost) > sim.max_lost_steps:
             # an unstable run also throws wheels off: report the cause

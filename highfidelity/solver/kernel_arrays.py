@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from ..track.model import TrackModel
-from .track_kernels import TrackArrays
+from .track_kernels import G_LANES, G_SMALL, TrackArrays
 
 __all__ = ["block_permutation", "rail_permutation", "kernel_track_arrays", "stencil_layout"]
 
@@ -74,12 +75,11 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
     """The stiffness ``Kp`` (CSR, in the numbering ``perm`` of :func:`rail_permutation`)
     as rail stencils plus the rest.
 
-    Returns ``(seg, coef, rows, ptr, cols, vals)``: ``seg`` (n_rails, 6) int64 — each
-    rail's first coefficient column, node count, and the first kernel DOF of its w, θ, v
-    and ψ runs; ``coef`` (24, n_nodes) — for the w row of node i the entries to
-    w_{i−1}, w_i, w_{i+1}, θ_{i−1}, θ_i, θ_{i+1}, then the θ row's, the v row's (to v, ψ)
-    and the ψ row's; the remaining entries as a list of rows (``rows``), CSR pointers
-    (``ptr``), columns and values.  Rows with no remaining entry are not listed.
+    Returns ``(seg, coef, rest)``: ``seg`` (n_rails, 6) int64 — each rail's first
+    coefficient column, node count, and the first kernel DOF of its w, θ, v and ψ runs;
+    ``coef`` (24, n_nodes) — for the w row of node i the entries to w_{i−1}, w_i,
+    w_{i+1}, θ_{i−1}, θ_i, θ_{i+1}, then the θ row's, the v row's (to v, ψ) and the ψ
+    row's; ``rest`` the remaining entries (CSR, same shape as ``Kp``).
     """
     n = perm.size
     inv = np.full(track.ndof, -1, dtype=np.int64)
@@ -111,7 +111,7 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
     rest = Kp - S
     assert rest.shape == (n, n)
     return (np.array(seg, dtype=np.int64), np.ascontiguousarray(np.concatenate(coef_cols, axis=1)),
-            *_row_list(rest, order_by_count=True))
+            sp.csr_matrix(rest))
 
 
 def _row_list(A: sp.csr_matrix, order_by_count: bool = False) -> tuple:
@@ -130,6 +130,31 @@ def _row_list(A: sp.csr_matrix, order_by_count: bool = False) -> tuple:
             A.data[take].astype(float))
 
 
+def _paired_row_list(A: sp.csr_matrix, B: sp.csr_matrix) -> tuple:
+    """The rows where A or B has entries as one list (:class:`.track_kernels.TrackArrays`'
+    ``xr_*``): (rows, pointers — row r's A entries at ptr[2r] … ptr[2r + 1] − 1, its B
+    entries from there to ptr[2r + 2] − 1 —, columns, values), the rows ordered by their
+    number of entries (stable: equal trip counts together), each row's entries in
+    column order."""
+    A, B = sp.csr_matrix(A), sp.csr_matrix(B)
+    for M in (A, B):
+        M.eliminate_zeros()
+        M.sort_indices()
+    na, nb = np.diff(A.indptr), np.diff(B.indptr)
+    rows = np.flatnonzero((na + nb) > 0)
+    rows = rows[np.argsort((na + nb)[rows], kind="stable")]
+    ptr = np.zeros(2 * rows.size + 1, dtype=np.int64)
+    ptr[1::2] = na[rows]
+    ptr[2::2] = nb[rows]
+    ptr = np.cumsum(ptr)
+    cols, vals = [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
+    for r in rows:
+        for M in (A, B):
+            cols.append(M.indices[M.indptr[r]:M.indptr[r + 1]].astype(np.int64))
+            vals.append(M.data[M.indptr[r]:M.indptr[r + 1]].astype(float))
+    return rows.astype(np.int64), ptr, np.concatenate(cols), np.concatenate(vals)
+
+
 def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
                         ties: list[np.ndarray], G=None) -> TrackArrays:
     """The track matrices in the kernel's numbering ``perm``, with the lumped ``mass``,
@@ -138,8 +163,9 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
 
     Zhai's loop (``G`` None, ``perm`` from :func:`block_permutation`): K block-sparse,
     C in coordinate form, the IMEX arrays empty.  The IMEX loop (``perm`` from
-    :func:`rail_permutation`): K as rail stencils and a row list, C as a row list, G as
-    its diagonal and the row list of its off-diagonal entries, the BSR arrays empty.
+    :func:`rail_permutation`): K as rail stencils, the rest of K and C as one row list,
+    G as its diagonal and the row list of its off-diagonal entries, the BSR arrays
+    empty.
     """
     n = perm.size
     real = perm >= 0
@@ -163,17 +189,44 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
         bsr = (K.indptr.astype(i64), K.indices.astype(i64), np.ascontiguousarray(K.data, dtype=float))
         coo = (C.row.astype(i64), C.col.astype(i64), C.data.astype(float))
         stencil = (np.zeros((0, 6), dtype=i64), np.zeros((24, 0)), *empty_rows)
-        damping = empty_rows
-        g = (none, np.zeros(0, dtype=i64), *empty_rows)
+        g = (none, np.zeros(0, dtype=i64), *empty_rows, np.zeros(1, dtype=i64),
+             np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, G_LANES, G_LANES)))
     else:
         bsr = (np.zeros(1, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, 2, 2)))
         coo = (np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), none)
-        stencil = stencil_layout(track, perm, Kp)
-        damping = _row_list(Cp, order_by_count=True)
+        seg, coef, rest = stencil_layout(track, perm, Kp)
+        stencil = (seg, coef, *_paired_row_list(rest, Cp))
         Gk = sp.csr_matrix(P @ G @ P.T)
         diag = Gk.diagonal().astype(float)
-        rows, ptr, cols, vals = _row_list(Gk - sp.diags(diag), order_by_count=True)
-        dofs = np.unique(cols)  # the coupled DOFs, whose forces the kernel keeps first
-        g = (np.ascontiguousarray(diag), dofs.astype(i64), rows, ptr,
-             np.searchsorted(dofs, cols).astype(i64), vals)
-    return TrackArrays(*bsr, *stencil, *damping, *coo, minv, tie_ptr, tie_dofs, *g)
+        g = _imex_operator_layout(diag, sp.csr_matrix(Gk - sp.diags(diag)))
+    return TrackArrays(*bsr, *stencil, *coo, minv, tie_ptr, tie_dofs, *g)
+
+
+def _imex_operator_layout(diag: np.ndarray, off: sp.csr_matrix) -> tuple:
+    """TrackArrays' g_* and gb_* fields from G's diagonal and off-diagonal part (kernel
+    numbering): the coupled DOFs (every column of ``off``), the rows of the groups of at
+    most G_SMALL (or more than G_LANES) coupled DOFs as a row list, the other groups as
+    dense blocks (:func:`.track_kernels.imex_accelerations`)."""
+    off = sp.csr_matrix(off)
+    off.eliminate_zeros()
+    off.sort_indices()
+    i64 = np.int64
+    dofs = np.unique(off.indices)  # the coupled DOFs, whose forces the kernel keeps first
+    pattern = sp.csr_matrix((np.ones(off.nnz), off.indices, off.indptr), shape=off.shape)
+    ncomp, label = connected_components(pattern + pattern.T, directed=False)
+    size = np.bincount(label, minlength=ncomp)
+    in_block = (size[label] > G_SMALL) & (size[label] <= G_LANES)
+    small = off.copy()
+    small.data[np.repeat(in_block, np.diff(off.indptr))] = 0.0
+    rows, ptr, cols, vals = _row_list(small, order_by_count=True)
+    groups = [np.flatnonzero(label == c) for c in np.unique(label[in_block])]
+    gb_ptr = np.concatenate([[0], np.cumsum([d.size for d in groups])]).astype(i64)
+    gb_dofs = (np.concatenate(groups) if groups else np.zeros(0)).astype(i64)
+    if not np.isin(gb_dofs, dofs).all():
+        raise AssertionError("G: a block's DOF is no column of the off-diagonal part")
+    gb_vals = np.zeros((len(groups), G_LANES, G_LANES))
+    for b, d in enumerate(groups):
+        gb_vals[b, :d.size, :d.size] = off[d][:, d].toarray()  # zero diagonal
+    return (np.ascontiguousarray(diag), dofs.astype(i64), rows, ptr,
+            np.searchsorted(dofs, cols).astype(i64), vals,
+            gb_ptr, gb_dofs, np.searchsorted(dofs, gb_dofs).astype(i64), gb_vals)

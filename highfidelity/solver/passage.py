@@ -16,7 +16,10 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from ..kernel_cache import guard
 from ..params import ParameterError, atomic_open
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = ["Passage", "PASSAGE_FORMAT", "wheel_load_20hz", "WHEEL_LOAD_CUTOFF_HZ"]
 

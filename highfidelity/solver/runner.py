@@ -71,6 +71,30 @@ class SimulationError(RuntimeError):
     """A run that cannot produce valid data (unstable, contact lost ...): never written as data."""
 
 
+def _nonzero_terms_first(dofs: np.ndarray, coefs: np.ndarray) -> tuple:
+    """The stress maps' terms (σ_s = Σ_j coefs[s, j]·u[dofs[s, j]]) with each row's
+    non-zero coefficients moved first, in their order, and their count per row: the
+    kernel sums those only.  A zero coefficient's term is ±0 for a finite state and
+    adding it changes no sum (which starts at +0.0 and so never is −0.0): the stresses'
+    bits stay (a non-finite state stops the run as unstable either way)."""
+    order = np.argsort(coefs == 0.0, axis=1, kind="stable")
+    dofs = np.take_along_axis(np.asarray(dofs, dtype=np.int64), order, axis=1)
+    coefs = np.take_along_axis(np.asarray(coefs, dtype=float), order, axis=1)
+    dofs[coefs == 0.0] = 0  # never read
+    return (np.ascontiguousarray(dofs), np.ascontiguousarray(coefs),
+            (coefs != 0.0).sum(axis=1).astype(np.int64))
+
+
+
+def _load_lookup(elem_x0: np.ndarray, elem_len: np.ndarray) -> tuple:
+    """StressArrays' ``load_order``, ``load_x0``, ``load_len_max``: the sections with a
+    load term (element length > 0) in ascending element start (stable), those starts,
+    and the longest element (0 where none)."""
+    idx = np.flatnonzero(elem_len > 0.0)
+    idx = idx[np.argsort(elem_x0[idx], kind="stable")].astype(np.int64)
+    return (idx, np.ascontiguousarray(elem_x0[idx], dtype=float),
+            float(elem_len[idx].max()) if idx.size else 0.0)
+
 class Solver:
     """Compiled solver for one turnout and one vehicle definition."""
 
@@ -127,9 +151,8 @@ class Solver:
         # the contact and stress tables in the kernel's numbering
         ca = self.contact.arrays
         self.kernel_contact = ca._replace(vdofs=inv[ca.vdofs], ldofs=inv[ca.ldofs])
-        self.stress_arrays = StressArrays(np.ascontiguousarray(inv[dofs], dtype=np.int64),
-                                          np.ascontiguousarray(coefs, dtype=float),
-                                          *self._stress_terms)
+        self.stress_arrays = StressArrays(*_nonzero_terms_first(inv[dofs], coefs),
+                                          *self._stress_terms, *_load_lookup(*loads[:2]))
         self.build_s = time.perf_counter() - t0
         log.info("solver for %s built in %.2f s (%d track DOF)", self.vehicle_name, self.build_s,
                  self.track.ndof)

@@ -13,8 +13,12 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from ..kernel_cache import guard
 
-__all__ = ["TrackArrays", "track_forces", "imex_accelerations", "apply_ties"]
+guard(__file__)  # numba's cache current for every kernel this file calls
+
+__all__ = ["TrackArrays", "track_forces", "imex_accelerations", "apply_ties", "G_LANES",
+           "G_SMALL"]
 
 
 class TrackArrays(NamedTuple):
@@ -24,19 +28,17 @@ class TrackArrays(NamedTuple):
     k_data: np.ndarray  # (nblocks, 2, 2)
     # the IMEX loop's stiffness: each rail as a three-point stencil along its w, θ, v, ψ
     # runs (seg: per rail its first coefficient column, node count and the runs' first
-    # DOFs; coef: 24 coefficient rows, see .kernel_arrays.stencil_layout), the other
-    # entries as a row list (rows, CSR pointers, columns, values); and its damping as a
-    # row list.  Empty for Zhai's loop, which keeps solver 0.3.0's BSR and COO arrays.
+    # DOFs; coef: 24 coefficient rows, see .kernel_arrays.stencil_layout); the other
+    # stiffness entries and the damping as one row list: the rows (xr_rows), per row r
+    # its stiffness entries at xr_ptr[2r] … xr_ptr[2r + 1] − 1 and its damping entries
+    # from there to xr_ptr[2r + 2] − 1, their columns and values.  Empty for Zhai's
+    # loop, which keeps solver 0.3.0's BSR and COO arrays.
     st_seg: np.ndarray  # (n_rails, 6)
     st_coef: np.ndarray  # (24, n_nodes)
-    kx_rows: np.ndarray
-    kx_ptr: np.ndarray
-    kx_cols: np.ndarray
-    kx_vals: np.ndarray
-    cx_rows: np.ndarray
-    cx_ptr: np.ndarray
-    cx_cols: np.ndarray
-    cx_vals: np.ndarray
+    xr_rows: np.ndarray  # (n_rows,)
+    xr_ptr: np.ndarray  # (2 n_rows + 1,)
+    xr_cols: np.ndarray
+    xr_vals: np.ndarray
     c_rows: np.ndarray  # COO damping (few entries: the discrete dampers)
     c_cols: np.ndarray
     c_vals: np.ndarray
@@ -53,14 +55,39 @@ class TrackArrays(NamedTuple):
     g_ptr: np.ndarray
     g_cols: np.ndarray
     g_vals: np.ndarray
+    # ... and of the groups of more than G_SMALL coupled DOFs (a baseplate with the rail
+    # nodes its pads damp) as dense blocks: group b's DOFs ascending at
+    # gb_dofs[gb_ptr[b]:gb_ptr[b + 1]], their positions in g_dofs (gb_fs), and
+    # gb_vals[b, l, j] = G[dof l, dof j] for l ≠ j (0 on the diagonal and the padding)
+    gb_ptr: np.ndarray
+    gb_dofs: np.ndarray
+    gb_fs: np.ndarray
+    gb_vals: np.ndarray  # (n_blocks, G_LANES, G_LANES)
+
+
+#: G's coupled groups of at most this many DOFs stay in its row list (a rail node and
+#: the baseplate its pad damps: one entry per row)
+G_SMALL = 3
+
+#: the largest coupled group G holds as a dense block (the default turnout's largest:
+#: 13 DOFs); larger ones stay in the row list
+G_LANES = 16
 
 
 @njit(cache=True)
 def imex_accelerations(track, a, fs):
     """a ← G a in place: the IMEX step's accelerations from the force residual in ``a``.
-    The forces of the coupled DOFs are kept in ``fs`` first; then G's diagonal for every
-    DOF, then the off-diagonal entries of the rows the damping or ties couple."""
-    for k in range(track.g_dofs.size):  # unsigned indices: no negative-index checks
+    The forces of the coupled DOFs are kept in ``fs`` first (``fs``: scratch of
+    ``g_dofs.size + G_LANES``); then G's diagonal for every DOF; then the off-diagonal
+    entries: the small groups' rows as a row list, each larger group as a dense block
+    (its forces gathered into the tail of ``fs``, each row a sum over contiguous
+    values, no column index to load).
+
+    Per row the same terms in the same order as one sum over its entries in column
+    order (a block's DOFs ascending), so the same numbers: a block's diagonal term
+    0·f = ±0 changes no value (at most an exact zero's sign)."""
+    ng = track.g_dofs.size
+    for k in range(ng):  # unsigned indices: no negative-index checks
         fs[k] = a[np.uint64(track.g_dofs[k])]
     for i in range(a.size):
         a[i] *= track.g_diag[i]
@@ -70,6 +97,19 @@ def imex_accelerations(track, a, fs):
         for k in range(track.g_ptr[r], track.g_ptr[r + 1]):
             s += track.g_vals[k] * fs[np.uint64(track.g_cols[k])]
         a[i] = s
+    fb = fs[ng:ng + G_LANES]
+    for b in range(track.gb_ptr.size - 1):
+        o = track.gb_ptr[b]
+        m = track.gb_ptr[b + 1] - o
+        for j in range(m):
+            fb[j] = fs[np.uint64(track.gb_fs[o + j])]
+        for row in range(m):
+            i = np.uint64(track.gb_dofs[o + row])
+            s = a[i]
+            vals = track.gb_vals[b, row]
+            for j in range(m):
+                s += vals[j] * fb[j]
+            a[i] = s
 
 
 @njit(cache=True)
@@ -128,16 +168,41 @@ def _stencil_matvec(seg, coef, x, out):
 
 
 @njit(cache=True)
-def _rows_sub_matvec(rows, ptr, cols, vals, x, out):
-    """out −= A·x for A as a list of its non-empty rows (CSR over those rows; rows of
-    equal length together keep the trip count predictable).  The indices are taken as
-    unsigned: they are never negative, and no negative-index check runs."""
+def _rows_sub_matvec2(rows, ptr, cols, vals, x, y, out):
+    """out −= A·x + B·y for A and B as one list of their non-empty rows (row r: A's
+    entries at ptr[2r] … ptr[2r + 1] − 1, B's from there to ptr[2r + 2] − 1; rows of
+    equal length together keep the trip counts predictable).  Each row's two sums are
+    subtracted in turn, ``out[i] = (out[i] − a) − b``: the bits of a pass over A's rows
+    and then one over B's (a row without entries subtracts +0.0, which changes no
+    value), with one load and store of ``out[i]`` and one loop instead of two.  The
+    indices are taken as unsigned: they are never negative, and no negative-index check
+    runs."""
     for r in range(rows.size):
-        s = 0.0
-        for k in range(ptr[r], ptr[r + 1]):
-            s += vals[k] * x[np.uint64(cols[k])]
+        a = 0.0
+        for k in range(ptr[2 * r], ptr[2 * r + 1]):
+            a += vals[k] * x[np.uint64(cols[k])]
+        b = 0.0
+        for k in range(ptr[2 * r + 1], ptr[2 * r + 2]):
+            b += vals[k] * y[np.uint64(cols[k])]
         i = np.uint64(rows[r])
-        out[i] -= s
+        out[i] = (out[i] - a) - b
+
+
+@njit(cache=True)
+def _zero_outside_stencil(seg, out):
+    """out ← 0 at the rows the stencil does not write: each run's two ghosts and every DOF
+    after the rails' runs (the baseplates'; :func:`.kernel_arrays.rail_permutation`
+    numbers them last)."""
+    end = 0
+    for r in range(seg.shape[0]):
+        m = seg[r, 1]
+        for k in range(2, 6):
+            d = seg[r, k]
+            out[d - 1] = 0.0
+            out[d + m] = 0.0
+            if d + m + 1 > end:
+                end = d + m + 1
+    out[end:] = 0.0
 
 
 @njit(cache=True)
@@ -151,12 +216,13 @@ def _coo_sub_matvec(rows, cols, vals, x, out):
 def track_forces(track, u, vt, at):
     """at ← −K u − C v̇ of the track (the stiffness and damping products, in the IMEX
     loop's layout where the arrays hold it, else solver 0.3.0's block-sparse one)."""
-    at[:] = 0.0
     if track.st_seg.shape[0] > 0:  # the IMEX loop's layout
+        _zero_outside_stencil(track.st_seg, at)  # the stencil writes the rest
         _stencil_matvec(track.st_seg, track.st_coef, u, at)
-        _rows_sub_matvec(track.kx_rows, track.kx_ptr, track.kx_cols, track.kx_vals, u, at)
-        _rows_sub_matvec(track.cx_rows, track.cx_ptr, track.cx_cols, track.cx_vals, vt, at)
+        _rows_sub_matvec2(track.xr_rows, track.xr_ptr, track.xr_cols, track.xr_vals, u, vt,
+                          at)
     else:
+        at[:] = 0.0
         _bsr_sub_matvec(track.k_indptr, track.k_indices, track.k_data, u, at)
         _coo_sub_matvec(track.c_rows, track.c_cols, track.c_vals, vt, at)
 

@@ -31,6 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from ..kernel_cache import guard
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = [
     "shear_parameter",

@@ -35,7 +35,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..kernel_cache import guard
 from ..params import ParameterError, check_number
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = ["Cycles", "SectionCycles", "turning_points", "rainflow", "rainflow_sections",
            "damage_equivalent_stress"]

@@ -39,8 +39,11 @@ from typing import Iterable
 import numpy as np
 from numba import njit
 
+from ..kernel_cache import guard
 from ..params import ParameterError, check_number
 from .beam import stiffness_matrix
+
+guard(__file__)  # numba's cache current for every kernel this file calls
 
 __all__ = [
     "StressRecovery",

@@ -21,12 +21,15 @@ import time
 import numpy as np
 from numba import njit
 
+from highfidelity.kernel_cache import guard
 from highfidelity.solver.contact_kernel import contact_forces
 from highfidelity.solver.integrator import (
     TRACK_IMEX, imex_accelerations, imex_predict, loaded_candidates, record_step,
     run_coupled, section_peaks, track_forces, vehicle_forces, wheel_positions, wheels_off,
     zhai_predict,
 )
+
+guard(__file__, depends_on=("highfidelity",))  # its cached kernels compile the solver's in
 
 __all__ = ["phase_breakdown"]
 

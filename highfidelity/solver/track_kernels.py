@@ -139,12 +139,14 @@ def _stencil_matvec(seg, coef, x, out):
     between ghost DOFs); ``out`` is not read (the bits of ``out −= S·x`` on a zeroed
     ``out``, the caller zeroes the other rows).
 
-    No index arrays and a fixed pattern per node: per rail and row, one pass over the
-    run that streams six coefficient rows and the two runs of x it couples (views: no
-    index arithmetic, so no negative-index checks, and a loop the compiler vectorises;
-    the same product as the rails' part of :func:`_bsr_sub_matvec`, summed in another
-    order, and per element the same operations in the same order as solver 0.4.0's
-    one pass over the nodes)."""
+    No index arrays and a fixed pattern per node: per rail and pair of rows ((w, θ),
+    then (v, ψ)), one pass over the run that streams the two rows' twelve coefficient
+    rows and, once for both, the two runs of x they couple (views: no index arithmetic,
+    so no negative-index checks, and a loop the compiler vectorises; the same product
+    as the rails' part of :func:`_bsr_sub_matvec`, summed in another order, and per
+    element the same operations in the same order as solver 0.4.0's one pass over the
+    nodes).  Both rows in one pass: 12–16 % less time than a pass per row (the x runs
+    loaded once; docs/performance.md), the same bits."""
     for r in range(seg.shape[0]):
         c0 = seg[r, 0]
         m = seg[r, 1]
@@ -153,18 +155,32 @@ def _stencil_matvec(seg, coef, x, out):
             db = seg[r, 3 + 2 * pair]
             xa = x[da - 1:da + m + 1]  # the run with its two ghosts
             xb = x[db - 1:db + m + 1]
-            for row in range(2):
-                o = out[da:da + m] if row == 0 else out[db:db + m]
-                b = 12 * pair + 6 * row
-                k0 = coef[b, c0:c0 + m]
-                k1 = coef[b + 1, c0:c0 + m]
-                k2 = coef[b + 2, c0:c0 + m]
-                k3 = coef[b + 3, c0:c0 + m]
-                k4 = coef[b + 4, c0:c0 + m]
-                k5 = coef[b + 5, c0:c0 + m]
-                for i in range(m):
-                    o[i] = 0.0 - ((k0[i] * xa[i] + k1[i] * xa[i + 1] + k2[i] * xa[i + 2])
-                                  + (k3[i] * xb[i] + k4[i] * xb[i + 1] + k5[i] * xb[i + 2]))
+            oa = out[da:da + m]
+            ob = out[db:db + m]
+            b = 12 * pair
+            k0 = coef[b, c0:c0 + m]  # the first row's (w or v) six coefficients
+            k1 = coef[b + 1, c0:c0 + m]
+            k2 = coef[b + 2, c0:c0 + m]
+            k3 = coef[b + 3, c0:c0 + m]
+            k4 = coef[b + 4, c0:c0 + m]
+            k5 = coef[b + 5, c0:c0 + m]
+            j0 = coef[b + 6, c0:c0 + m]  # the second row's (θ or ψ)
+            j1 = coef[b + 7, c0:c0 + m]
+            j2 = coef[b + 8, c0:c0 + m]
+            j3 = coef[b + 9, c0:c0 + m]
+            j4 = coef[b + 10, c0:c0 + m]
+            j5 = coef[b + 11, c0:c0 + m]
+            for i in range(m):
+                a0 = xa[i]
+                a1 = xa[i + 1]
+                a2 = xa[i + 2]
+                b0 = xb[i]
+                b1 = xb[i + 1]
+                b2 = xb[i + 2]
+                oa[i] = 0.0 - ((k0[i] * a0 + k1[i] * a1 + k2[i] * a2)
+                               + (k3[i] * b0 + k4[i] * b1 + k5[i] * b2))
+                ob[i] = 0.0 - ((j0[i] * a0 + j1[i] * a1 + j2[i] * a2)
+                               + (j3[i] * b0 + j4[i] * b1 + j5[i] * b2))
 
 
 @njit(cache=True)

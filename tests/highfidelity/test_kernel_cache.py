@@ -78,9 +78,10 @@ def test_guard_recompiles_a_caller_whose_callee_file_changed(tmp_path):
     assert again[-1] == "2" and again[1] == "0"  # current stamp: the cache is kept
 
 
-@pytest.mark.parametrize("package", ["highfidelity", "reliability"])
+@pytest.mark.parametrize("package", ["highfidelity", "reliability", "benchmarks"])
 def test_every_kernel_module_calls_the_guard(package):
-    """A kernel module without the guard could load a stale callee (the test above)."""
+    """A kernel module without the guard could load a stale callee (the test above);
+    benchmarks/solver_phases.py's cached kernels compile the solver's in."""
     files = kernel_files(ROOT / package)
     assert files, "no kernel module found: the detection is broken"
     missing = [str(f.relative_to(ROOT)) for f in files

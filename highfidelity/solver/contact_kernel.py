@@ -17,7 +17,7 @@ from ..kernel_cache import guard
 from ..contact.arrays import CONTACT_CONE
 from ..contact.fastsim import fastsim
 from ..contact.hertz import hertz_force
-from ..track.beam import hermite_shape
+from ..track.beam import hermite_shape_values
 
 guard(__file__)  # numba's cache current for every kernel this file calls
 
@@ -126,12 +126,12 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
         xi = (xc - cont.node_x[off + e]) / le
         # cubic Hermite interpolation of the rail under the wheel (the Timoshenko
         # interdependent shape differs by O(Φ) ≈ 1e-2 at 0.15 m elements)
-        hsh = hermite_shape(xi, le, 0.0)
+        h0, h1, h2, h3 = hermite_shape_values(xi, le, 0.0)  # a tuple: nothing allocated
         i0 = off + e
-        w_r = (hsh[0] * u[cont.vdofs[i0, 0]] + hsh[1] * u[cont.vdofs[i0, 1]]
-               + hsh[2] * u[cont.vdofs[i0 + 1, 0]] + hsh[3] * u[cont.vdofs[i0 + 1, 1]])
-        v_r = (hsh[0] * u[cont.ldofs[i0, 0]] + hsh[1] * u[cont.ldofs[i0, 1]]
-               + hsh[2] * u[cont.ldofs[i0 + 1, 0]] + hsh[3] * u[cont.ldofs[i0 + 1, 1]])
+        w_r = (h0 * u[cont.vdofs[i0, 0]] + h1 * u[cont.vdofs[i0, 1]]
+               + h2 * u[cont.vdofs[i0 + 1, 0]] + h3 * u[cont.vdofs[i0 + 1, 1]])
+        v_r = (h0 * u[cont.ldofs[i0, 0]] + h1 * u[cont.ldofs[i0, 1]]
+               + h2 * u[cont.ldofs[i0 + 1, 0]] + h3 * u[cont.ldofs[i0 + 1, 1]])
         y_ws = q[b + 1]
         z_ws = q[b + 2]
         roll = q[b + 3]
@@ -211,10 +211,13 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
         fv[b + 4] += r_j * fx
         fv[b + 5] += -y_c * fx + tang[c, 2]
         # reactions on the rail: vertical −fz (down), lateral −fy
-        for kk in range(2):
-            ft[cont.vdofs[i0, kk]] -= fz * hsh[kk]
-            ft[cont.vdofs[i0 + 1, kk]] -= fz * hsh[2 + kk]
-            ft[cont.ldofs[i0, kk]] -= fy * hsh[kk]
-            ft[cont.ldofs[i0 + 1, kk]] -= fy * hsh[2 + kk]
+        ft[cont.vdofs[i0, 0]] -= fz * h0  # the order of the old loop over the two DOFs
+        ft[cont.vdofs[i0 + 1, 0]] -= fz * h2
+        ft[cont.ldofs[i0, 0]] -= fy * h0
+        ft[cont.ldofs[i0 + 1, 0]] -= fy * h2
+        ft[cont.vdofs[i0, 1]] -= fz * h1
+        ft[cont.vdofs[i0 + 1, 1]] -= fz * h3
+        ft[cont.ldofs[i0, 1]] -= fy * h1
+        ft[cont.ldofs[i0 + 1, 1]] -= fy * h3
         normal_out[c] = -fz  # the vertical wheel load carried by this rail
         lateral_out[c] = fy

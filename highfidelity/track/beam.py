@@ -41,6 +41,7 @@ __all__ = [
     "consistent_mass_matrix",
     "lumped_mass",
     "hermite_shape",
+    "hermite_shape_values",
     "hermite_shape_dx",
 ]
 
@@ -167,6 +168,19 @@ def lumped_mass(rho_kg_m3, area_m2, i_m4, phi, length_m) -> np.ndarray:
 
 
 @njit(cache=True)
+def hermite_shape_values(xi, L, phi=0.0):
+    """The four values of :func:`hermite_shape` as a tuple: no array allocated (the time
+    loop's contact kernel calls it per wheel and step)."""
+    x2 = xi * xi
+    x3 = x2 * xi
+    c = 1.0 / (1.0 + phi)
+    return (c * (1.0 - 3.0 * x2 + 2.0 * x3 + phi * (1.0 - xi)),
+            c * L * (xi - 2.0 * x2 + x3 + 0.5 * phi * (xi - x2)),
+            c * (3.0 * x2 - 2.0 * x3 + phi * xi),
+            c * L * (-x2 + x3 - 0.5 * phi * (xi - x2)))
+
+
+@njit(cache=True)
 def hermite_shape(xi, L, phi=0.0):
     """Deflection shape functions ``N`` (4,) at local coordinate ``xi ∈ [0, 1]``.
 
@@ -179,14 +193,12 @@ def hermite_shape(xi, L, phi=0.0):
     ----------
     Friedman & Kosmatka (1993), eq. (20).
     """
-    x2 = xi * xi
-    x3 = x2 * xi
-    c = 1.0 / (1.0 + phi)
+    n0, n1, n2, n3 = hermite_shape_values(xi, L, phi)
     out = np.empty(4)
-    out[0] = c * (1.0 - 3.0 * x2 + 2.0 * x3 + phi * (1.0 - xi))
-    out[1] = c * L * (xi - 2.0 * x2 + x3 + 0.5 * phi * (xi - x2))
-    out[2] = c * (3.0 * x2 - 2.0 * x3 + phi * xi)
-    out[3] = c * L * (-x2 + x3 - 0.5 * phi * (xi - x2))
+    out[0] = n0
+    out[1] = n1
+    out[2] = n2
+    out[3] = n3
     return out
 
 

@@ -117,19 +117,52 @@ def _cache_dir(py_file: Path) -> Path | None:
     return Path(impl.locator.get_cache_path())
 
 
+def _stat_key(roots: list[Path]) -> str:
+    """SHA-256 over every source file of ``roots``: its path, modification time and size
+    (a file touched or changed gives a new key, then the contents decide)."""
+    h = hashlib.sha256()
+    for r in roots:
+        for p in sorted(r.rglob("*.py")):
+            if "__pycache__" not in p.parts:
+                st = p.stat()
+                h.update(f"{p.relative_to(r.parent).as_posix()}\0{st.st_mtime_ns}\0{st.st_size}\n"
+                         .encode())
+    return h.hexdigest()
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")  # processes at once
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+
+
 def clear_stale(package_dir: Path | str, depends_on: tuple = ()) -> list[Path]:
     """Remove the package's numba cache files wherever its kernel sources, or those of
     the packages in ``depends_on`` (directories), changed since they were cached; returns
-    the files removed.  Never raises: a failure is logged and the caches are left."""
+    the files removed.  Never raises: a failure is logged and the caches are left.
+
+    Quick when nothing changed (≈ 5 ms): a stamp beside the package's top-level cache holds
+    a key of every source file's path, time and size; only when that differs are the
+    kernel sources' contents hashed and compared with each cache directory's stamp."""
     package_dir = Path(package_dir)
     removed: list[Path] = []
     try:
-        files = kernel_files(package_dir)
         roots = [package_dir, *map(Path, depends_on)]
+        # the quick check: no source file of the packages touched since the last check
+        anchor = min(package_dir.glob("*.py"), default=None)
+        top = _cache_dir(anchor) if anchor is not None else None
+        quick = top / f"{STAMP_PREFIX}{package_dir.name}.stat" if top is not None else None
+        key = _stat_key(roots)
+        if quick is not None and quick.is_file() and quick.read_text().strip() == key:
+            return removed
+        files = kernel_files(package_dir)
         digest = _sources_digest(package_dir, roots)
         by_dir: dict[Path, list[Path]] = {}
+        dir_of: dict[Path, Path | None] = {}  # numba's cache directory per source directory
         for f in files:
-            d = _cache_dir(f)
+            if f.parent not in dir_of:
+                dir_of[f.parent] = _cache_dir(f)
+            d = dir_of[f.parent]
             if d is not None:
                 by_dir.setdefault(d, []).append(f)
         for d, sources in by_dir.items():
@@ -140,9 +173,9 @@ def clear_stale(package_dir: Path | str, depends_on: tuple = ()) -> list[Path]:
                 for c in list(d.glob(f"{f.stem}.*.nbi")) + list(d.glob(f"{f.stem}.*.nbc")):
                     c.unlink(missing_ok=True)
                     removed.append(c)
-            tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")  # processes at once
-            tmp.write_text(digest + "\n")
-            tmp.replace(stamp)
+            _write(stamp, digest)
+        if quick is not None:
+            _write(quick, key)
     except Exception as exc:  # noqa: BLE001 - a guard: the caches as they are
         log.debug("kernel cache guard for %s skipped: %s", package_dir, exc)
     if removed:

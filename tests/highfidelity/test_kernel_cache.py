@@ -63,7 +63,9 @@ def _write(tmp: Path, value: int) -> None:
 
 def test_guard_recompiles_a_caller_whose_callee_file_changed(tmp_path):
     """Callee 1 → 2 with the caller's file unchanged: numba alone answers 1 (stale), the
-    guard removes the stale entries and the answer is 2; run again, nothing removed."""
+    guard removes the stale entries and the answer is 2; run again, nothing removed (the
+    quick check of the files' times and sizes); the callee touched, its contents the
+    same, nothing removed either."""
     _write(tmp_path, 1)
     assert _run(tmp_path, guarded=False)[-1] == "1"
     _write(tmp_path, 2)  # the callee's file only changes
@@ -76,6 +78,11 @@ def test_guard_recompiles_a_caller_whose_callee_file_changed(tmp_path):
     assert list((tmp_path / "nbcache").rglob(f"{STAMP_PREFIX}kpkg.sha256"))
     again = _run(tmp_path, guarded=True)
     assert again[-1] == "2" and again[1] == "0"  # current stamp: the cache is kept
+    callee = tmp_path / "kpkg" / "callee.py"
+    st = callee.stat()
+    os.utime(callee, ns=(st.st_atime_ns, st.st_mtime_ns + 5_000_000_000))  # touched only
+    touched = _run(tmp_path, guarded=True)
+    assert touched[-1] == "2" and touched[1] == "0"  # the contents decide: cache kept
 
 
 @pytest.mark.parametrize("package", ["highfidelity", "reliability", "benchmarks"])

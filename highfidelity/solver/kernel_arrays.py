@@ -132,27 +132,26 @@ def _row_list(A: sp.csr_matrix, order_by_count: bool = False) -> tuple:
 
 def _paired_row_list(A: sp.csr_matrix, B: sp.csr_matrix) -> tuple:
     """The rows where A or B has entries as one list (:class:`.track_kernels.TrackArrays`'
-    ``xr_*``): (rows, pointers — row r's A entries at ptr[2r] … ptr[2r + 1] − 1, its B
-    entries from there to ptr[2r + 2] − 1 —, columns, values), the rows ordered by their
-    number of entries (stable: equal trip counts together), each row's entries in
-    column order."""
+    ``xr_*``): (rows, pointers, columns, values (n, 2)) — per row the union of A's and B's
+    columns, ascending, with A's value and B's (0 where one has no entry) — the rows
+    ordered by their number of columns (stable: equal trip counts together)."""
     A, B = sp.csr_matrix(A), sp.csr_matrix(B)
     for M in (A, B):
         M.eliminate_zeros()
         M.sort_indices()
-    na, nb = np.diff(A.indptr), np.diff(B.indptr)
-    rows = np.flatnonzero((na + nb) > 0)
-    rows = rows[np.argsort((na + nb)[rows], kind="stable")]
-    ptr = np.zeros(2 * rows.size + 1, dtype=np.int64)
-    ptr[1::2] = na[rows]
-    ptr[2::2] = nb[rows]
-    ptr = np.cumsum(ptr)
-    cols, vals = [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
-    for r in rows:
-        for M in (A, B):
-            cols.append(M.indices[M.indptr[r]:M.indptr[r + 1]].astype(np.int64))
-            vals.append(M.data[M.indptr[r]:M.indptr[r + 1]].astype(float))
-    return rows.astype(np.int64), ptr, np.concatenate(cols), np.concatenate(vals)
+    U = sp.csr_matrix(abs(A) + abs(B))  # the union's pattern (no value cancels)
+    U.sort_indices()
+    count = np.diff(U.indptr)
+    rows = np.flatnonzero(count > 0)
+    rows = rows[np.argsort(count[rows], kind="stable")]
+    ptr = np.concatenate([[0], np.cumsum(count[rows])]).astype(np.int64)
+    cols = np.concatenate([U.indices[U.indptr[r]:U.indptr[r + 1]] for r in rows]
+                          + [np.zeros(0, dtype=np.int64)]).astype(np.int64)
+    which = np.repeat(rows, count[rows])
+    vals = np.zeros((cols.size, 2))
+    vals[:, 0] = np.asarray(A[which, cols]).ravel()
+    vals[:, 1] = np.asarray(B[which, cols]).ravel()
+    return rows.astype(np.int64), ptr, cols, vals
 
 
 def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
@@ -188,7 +187,8 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
         C = Cp.tocoo()
         bsr = (K.indptr.astype(i64), K.indices.astype(i64), np.ascontiguousarray(K.data, dtype=float))
         coo = (C.row.astype(i64), C.col.astype(i64), C.data.astype(float))
-        stencil = (np.zeros((0, 6), dtype=i64), np.zeros((24, 0)), *empty_rows)
+        stencil = (np.zeros((0, 6), dtype=i64), np.zeros((24, 0)), *empty_rows[:3],
+                   np.zeros((0, 2)))
         g = (none, np.zeros(0, dtype=i64), *empty_rows, np.zeros(1, dtype=i64),
              np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, G_LANES, G_LANES)))
     else:

@@ -30,15 +30,16 @@ class TrackArrays(NamedTuple):
     # runs (seg: per rail its first coefficient column, node count and the runs' first
     # DOFs; coef: 24 coefficient rows, see .kernel_arrays.stencil_layout); the other
     # stiffness entries and the damping as one row list: the rows (xr_rows), per row r
-    # its stiffness entries at xr_ptr[2r] … xr_ptr[2r + 1] − 1 and its damping entries
-    # from there to xr_ptr[2r + 2] − 1, their columns and values.  Empty for Zhai's
-    # loop, which keeps solver 0.3.0's BSR and COO arrays.
+    # the union of its stiffness and damping columns, ascending, at xr_ptr[r] …
+    # xr_ptr[r + 1] − 1 (xr_cols) with both values (xr_vals[:, 0] stiffness, [:, 1]
+    # damping; 0 where one of them has no entry).  Empty for Zhai's loop, which keeps
+    # solver 0.3.0's BSR and COO arrays.
     st_seg: np.ndarray  # (n_rails, 6)
     st_coef: np.ndarray  # (24, n_nodes)
     xr_rows: np.ndarray  # (n_rows,)
-    xr_ptr: np.ndarray  # (2 n_rows + 1,)
+    xr_ptr: np.ndarray  # (n_rows + 1,)
     xr_cols: np.ndarray
-    xr_vals: np.ndarray
+    xr_vals: np.ndarray  # (n_entries, 2)
     c_rows: np.ndarray  # COO damping (few entries: the discrete dampers)
     c_cols: np.ndarray
     c_vals: np.ndarray
@@ -185,21 +186,22 @@ def _stencil_matvec(seg, coef, x, out):
 
 @njit(cache=True)
 def _rows_sub_matvec2(rows, ptr, cols, vals, x, y, out):
-    """out −= A·x + B·y for A and B as one list of their non-empty rows (row r: A's
-    entries at ptr[2r] … ptr[2r + 1] − 1, B's from there to ptr[2r + 2] − 1; rows of
-    equal length together keep the trip counts predictable).  Each row's two sums are
-    subtracted in turn, ``out[i] = (out[i] − a) − b``: the bits of a pass over A's rows
-    and then one over B's (a row without entries subtracts +0.0, which changes no
-    value), with one load and store of ``out[i]`` and one loop instead of two.  The
-    indices are taken as unsigned: they are never negative, and no negative-index check
-    runs."""
+    """out −= A·x + B·y for A and B as one list of their non-empty rows: row r's columns,
+    the union of A's and B's, at ptr[r] … ptr[r + 1] − 1, with A's value in vals[:, 0]
+    and B's in vals[:, 1] (0 where one has no entry; rows of equal length together keep
+    the trip counts predictable).  Each row's two sums are subtracted in turn,
+    ``out[i] = (out[i] − a) − b``: the bits of a pass over A's rows and then one over
+    B's — a term 0·x = ±0 changes no sum (which starts at +0.0 and so never is −0.0),
+    and a row without entries of A subtracts +0.0 — with one column index for both
+    products, one load and store of ``out[i]`` and one loop.  The indices are taken as
+    unsigned: they are never negative, and no negative-index check runs."""
     for r in range(rows.size):
         a = 0.0
-        for k in range(ptr[2 * r], ptr[2 * r + 1]):
-            a += vals[k] * x[np.uint64(cols[k])]
         b = 0.0
-        for k in range(ptr[2 * r + 1], ptr[2 * r + 2]):
-            b += vals[k] * y[np.uint64(cols[k])]
+        for k in range(ptr[r], ptr[r + 1]):
+            c = np.uint64(cols[k])
+            a += vals[k, 0] * x[c]
+            b += vals[k, 1] * y[c]
         i = np.uint64(rows[r])
         out[i] = (out[i] - a) - b
 

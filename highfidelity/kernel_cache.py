@@ -8,16 +8,20 @@ included, without a word: the solver's time loop (:mod:`.solver.integrator`) wou
 yesterday's :mod:`.solver.track_kernels` on today's arrays (seen in issue 21's work: 41
 regression arrays changed until the cache was cleared).
 
-:func:`clear_stale` guards a package: the SHA-256 of the sources of its kernel files and
-of the packages its kernels call into is kept next to numba's cache files of each
+:func:`clear_stale` guards a package.  Its key is the SHA-256 of the package's kernel
+files and of every project file they import, transitively (a kernel compiles the
+constants it reads from another file in, too), kept next to numba's cache files of each
 source directory (``frog-kernels-<package>.sha256``); where it differs, that package's
 cache files in that directory are removed before any kernel loads, so they compile
-again (≈ 40 s for the solver's).  Every kernel module calls :func:`guard` with its own
-``__file__`` before it defines a kernel (a kernel loads its cache when first called,
-after its module's import), once per process and package.  Numba's own choice of cache directory is followed
-(``NUMBA_CACHE_DIR``, ``__pycache__`` next to the source, the user-wide cache), through
-numba's locator classes: a numba whose internals differ gets no guard, only a debug
-log line.
+again (≈ 40 s for the solver's).  A quick check comes first: a key of every source
+file's path, modification time and size beside the package's top-level cache
+(``frog-kernels-<package>.stat``, ≈ 5 ms); only when it differs are the contents hashed
+(a file touched but unchanged keeps the cache).  Every kernel module calls
+:func:`guard` with its own ``__file__`` after its imports (a kernel loads its cache when
+first called, after its module's import), once per process and package.  Numba's own
+choice of cache directory is followed (``NUMBA_CACHE_DIR``, ``__pycache__`` next to the
+source, the user-wide cache) through its locator classes; a numba whose internals differ
+gets no guard, only a debug log line.
 
 May import: the standard library, numba.
 """

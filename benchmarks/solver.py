@@ -13,13 +13,20 @@ and load from the disk cache a fresh process uses).  Unless ``--no-compile``, al
 cache (compilation) and in a second process that finds the cache (start-up), for the
 default configuration.  The load average is printed with the figures.
 
+``--baseline-tree DIR`` (a checkout of another commit, e.g. ``git worktree add
+/tmp/filed fc67e95``: the solver as issue 21 measured it, "1.7 / 2.0 s") times that tree's
+default passage in the same alternation, in a child process that imports that tree's
+package (its own numba cache next to its sources; contact tables built in the child, not
+timed): CPU time of the whole ``Solver.run`` on both sides (the old trees have no loop
+timer), the ratio fast/baseline of every repeat and its median.
+
 ``--candidate JSON`` (SolverSettings fields) times a third configuration in the same
 alternation — a candidate for the fast default, e.g. issue 21's quasi-static rotations
 ``'{"track_integrator": "imex-qsr", "max_dt_s": 5e-5, "tangential_every": 2}'`` — with its
 ratio to the reference and its deviation (no phase breakdown for it).
 
 Run: ``python benchmarks/solver.py [--repeat N] [--no-compile] [--no-phases]
-[--candidate JSON]``.
+[--candidate JSON] [--baseline-tree DIR]``.
 """
 from __future__ import annotations
 
@@ -48,6 +55,68 @@ print(json.dumps({"import_build_s": t1 - t0, "first_run_s": t2 - t1}))
 """
 
 
+#: the baseline tree's server: builds its default solver for one vehicle, runs the nominal
+#: passage once (compiles), then one timed passage per line read from stdin
+BASELINE = r"""
+import json, sys, time
+from highfidelity.vehicle.case import Case
+from highfidelity.solver.runner import Solver
+import highfidelity
+veh = sys.argv[1]
+solver = Solver(veh)
+case = Case.nominal(veh)
+solver.run(case)
+print(json.dumps({"version": highfidelity.__version__}), flush=True)
+for line in sys.stdin:
+    c = time.thread_time()
+    p = solver.run(case)
+    cpu = time.thread_time() - c
+    print(json.dumps({"run_cpu_s": cpu, "steps": p.meta["steps"], "dofs": p.meta["dofs"],
+                      "max_peak_stress_mpa": float(p.peak_stress_mpa[p.critical_index])}),
+          flush=True)
+"""
+
+
+class Baseline:
+    """A passage of another checkout's solver on request (:data:`BASELINE`), timed in its
+    own process so that its package and numba cache stay apart from this tree's."""
+
+    def __init__(self, tree: str, vehicle: str):
+        import pathlib
+
+        root = pathlib.Path(tree).resolve()
+        if not (root / "highfidelity" / "__init__.py").is_file():
+            raise SystemExit(f"--baseline-tree: {tree} holds no highfidelity package "
+                             f"(a checkout of this project is expected)")
+        env = dict(os.environ, PYTHONPATH=str(root))
+        env.pop("FROG_CACHE_DIR", None)
+        self.proc = subprocess.Popen([sys.executable, "-c", BASELINE, vehicle], cwd=root,
+                                     env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True)
+        self.tree = str(root)
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
+                              capture_output=True, text=True)
+        self.commit = head.stdout.strip() if head.returncode == 0 else None
+        self.version = self._reply()["version"]
+
+    def _reply(self) -> dict:
+        line = self.proc.stdout.readline()
+        if not line:
+            raise SystemExit(f"--baseline-tree: the child in {self.tree} ended "
+                             f"(exit {self.proc.wait()}); see its error above")
+        return json.loads(line)
+
+    def run(self) -> dict:
+        self.proc.stdin.write("run\n")
+        self.proc.stdin.flush()
+        return self._reply()
+
+    def close(self) -> None:
+        self.proc.stdin.close()  # the child's loop ends
+        self.proc.wait()
+        self.proc.stdout.close()
+
+
 def child(vehicle: str, cache_dir: str) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", CHILD, vehicle], env=env, check=True,
@@ -56,10 +125,10 @@ def child(vehicle: str, cache_dir: str) -> dict:
 
 
 def _timed(solver, case) -> dict:
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.thread_time()
     p = solver.run(case)
-    return {"wall_s": time.perf_counter() - t, "loop_cpu_s": p.meta["loop_cpu_s"],
-            "loop_s": p.meta["loop_s"], "passage": p}
+    return {"wall_s": time.perf_counter() - t, "run_cpu_s": time.thread_time() - c,
+            "loop_cpu_s": p.meta["loop_cpu_s"], "loop_s": p.meta["loop_s"], "passage": p}
 
 
 def _table_cache(solver) -> dict:
@@ -113,6 +182,8 @@ def main() -> None:
     ap.add_argument("--vehicles", default="passenger,freight")
     ap.add_argument("--candidate", default=None,
                     help="JSON: SolverSettings fields of a third configuration to time")
+    ap.add_argument("--baseline-tree", default=None, metavar="DIR",
+                    help="a checkout of another commit whose default passage to time alongside")
     args = ap.parse_args()
     candidate = json.loads(args.candidate) if args.candidate else None
     # an empty contact-table cache of this run's own: the first solver build builds the
@@ -140,10 +211,14 @@ def main() -> None:
         tables.update(first_build_s=round(t1 - t0, 3), second_build_s=round(t2 - t1, 3))
         for s in solvers.values():
             s.run(case)  # compiles or loads the kernels
+        baseline = Baseline(args.baseline_tree, veh) if args.baseline_tree else None
         runs = {k: [] for k in solvers}
+        base_runs = []
         for _ in range(args.repeat):
             for k, s in solvers.items():
                 runs[k].append(_timed(s, case))
+            if baseline is not None:
+                base_runs.append(baseline.run())
         ratios = [f["loop_cpu_s"] / r["loop_cpu_s"] for f, r in zip(runs["fast"], runs["reference"])]
         wall_ratios = [f["wall_s"] / r["wall_s"] for f, r in zip(runs["fast"], runs["reference"])]
         phases = {}
@@ -162,6 +237,19 @@ def main() -> None:
             "deviation_fast_vs_reference": {k: round(v, 5) for k, v in dev.items()},
             "contact_tables": tables,
         }
+        if baseline is not None:
+            baseline.close()
+            br = [f["run_cpu_s"] / b["run_cpu_s"] for f, b in zip(runs["fast"], base_runs)]
+            result["vehicles"][veh]["baseline"] = {
+                "tree": baseline.tree, "commit": baseline.commit, "version": baseline.version,
+                "run_cpu_s_median": round(statistics.median(b["run_cpu_s"] for b in base_runs), 3),
+                "run_cpu_s_all": [round(b["run_cpu_s"], 3) for b in base_runs],
+                "fast_run_cpu_s_all": [round(f["run_cpu_s"], 3) for f in runs["fast"]],
+                "steps": base_runs[-1]["steps"], "dofs": base_runs[-1]["dofs"],
+                "max_peak_stress_mpa": round(base_runs[-1]["max_peak_stress_mpa"], 3),
+                "ratio_run_cpu_fast_over_baseline": [round(r, 3) for r in br],
+                "ratio_run_cpu_median": round(statistics.median(br), 3),
+            }
         if candidate is not None:
             cr = [c["loop_cpu_s"] / r["loop_cpu_s"] for c, r in zip(runs["candidate"], runs["reference"])]
             cdev = passage_deviation(runs["candidate"][-1]["passage"], runs["reference"][-1]["passage"])

@@ -1,0 +1,46 @@
+"""benchmarks/solver.py's ``--baseline-tree``: another checkout's default passage timed in
+its own process, alternating with this tree's configurations (issue 21: the solver as the
+issue measured it, side by side with the fast one on the same machine)."""
+from __future__ import annotations
+
+import importlib.util
+import pathlib
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_solver", ROOT / "benchmarks" / "solver.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_directory_without_the_package_is_refused_in_one_line(tmp_path):
+    with pytest.raises(SystemExit) as err:
+        _bench().Baseline(str(tmp_path), "passenger")
+    msg = str(err.value)
+    assert msg.startswith("--baseline-tree: ") and "highfidelity" in msg and "\n" not in msg
+
+
+@pytest.mark.slow
+def test_the_baseline_child_runs_that_trees_default_passage(tmp_path, monkeypatch):
+    """This checkout as its own baseline: the child's nominal passage has the default
+    configuration's steps and the same critical peak, to the bit, as the passage run here
+    (the child imports the tree's package, not some other one)."""
+    from highfidelity.solver.runner import Solver
+    from highfidelity.vehicle.case import Case
+
+    monkeypatch.setenv("FROG_CACHE_DIR", str(tmp_path))
+    base = _bench().Baseline(str(ROOT), "passenger")
+    try:
+        reply = base.run()
+    finally:
+        base.close()
+    p = Solver("passenger").run(Case.nominal("passenger"))
+    assert reply["steps"] == p.meta["steps"] == 15120
+    assert reply["max_peak_stress_mpa"] == float(p.peak_stress_mpa[p.critical_index])
+    assert np.isfinite(reply["run_cpu_s"]) and reply["run_cpu_s"] > 0.0

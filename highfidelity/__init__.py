@@ -23,7 +23,7 @@ Importing the package does no work.
 #: projects named ``surrogate`` and ``reliability``).
 __distribution__ = "frog-fatigue"
 __all__ = ['simulate_passage', 'PassageResult']
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 #: Modules and data files whose content decides a passage's numbers: their digest
 #: (:func:`solver_source_digest`) is recorded in every dataset, run and model, and data

@@ -41,6 +41,6 @@ def test_the_baseline_child_runs_that_trees_default_passage(tmp_path, monkeypatc
     finally:
         base.close()
     p = Solver("passenger").run(Case.nominal("passenger"))
-    assert reply["steps"] == p.meta["steps"] == 15120
+    assert reply["steps"] == p.meta["steps"] == 20160
     assert reply["max_peak_stress_mpa"] == float(p.peak_stress_mpa[p.critical_index])
     assert np.isfinite(reply["run_cpu_s"]) and reply["run_cpu_s"] > 0.0

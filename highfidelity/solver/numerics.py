@@ -35,8 +35,12 @@ configuration removes the three in turn:
   the bolt mode.  The bolt springs stay in K and carry no force while tied.  Alone it
   moves one section's peak by 0.36 % of the passage's highest and nothing else measured.
 
-Together: limit 4.04e-5 s (the rails' end rotations), Δt = 1e-4/3 s (three steps per
-recorded sample, 0.83 of the limit).
+Solver 0.4.0's fast configuration used all three: limit 4.04e-5 s (the rails' end
+rotations), Δt = 1e-4/3 s.  Solver 0.5.0's uses the IMEX step alone (Δt = 2.5e-5 s, 0.84
+of the unchanged model's 2.99e-5 s): the rotary inertia × 2 moved the point-rail tip's
+small peaks after a wheel flight by up to 1.08 % of the passage's highest on the support
+of issue 24 (the accuracy goal: 1 %), and the ties buy no step without it (the bolt mode's
+3.29e-5 s lies above the ends' 2.99e-5 s).  Both levers stay selectable.
 """
 from __future__ import annotations
 

@@ -26,27 +26,25 @@ TRACK_INTEGRATORS = {"zhai": TRACK_ZHAI, "imex": TRACK_IMEX}
 class SolverSettings:
     """Numerical settings of a passage.
 
-    The defaults are the fast configuration of solver 0.4.0 (issue 21): the same track,
+    The defaults are the fast configuration of solver 0.5.0 (issue 21): the same track,
     vehicle and contact model, the track integrated with the implicit–explicit step
-    (damping implicit), its rotary inertia doubled and the heel bolts tied
-    (:mod:`.numerics`), at Δt = 1e-4/3 s — 0.83 of the resulting stability limit
-    4.04e-5 s —, the other rails' stresses at the recorded steps.  ``reference()`` gives
-    solver 0.3.0's configuration, which the fast one is checked against
-    (tests/highfidelity/test_fast_solver.py, docs/notes.md Issue 21).  The accuracy goal
-    holds for the production contact (``contact_model="profile"``); with the conical-tread
-    comparison model (``"cone"``) the fast defaults are a documented exception: on the
-    nominal passenger (a 7 ms flight, 4.4 × static wheel load at landing) the point-rail
-    tip's small peaks move by 1.4 % of the passage's highest (the doubled rotary inertia),
-    and the highest section's rainflow S_eq by −5.4 % (a 2-kPa reversal on the reference's
-    flank that the fast step does not resolve, counted as a full cycle); use
-    ``reference(contact_model="cone")`` where the cone's numbers must be solver 0.3.0's.
+    (damping implicit, :mod:`.numerics`) at Δt = 2.5e-5 s — four steps per recorded
+    sample, 0.84 of the track's stability limit 2.99e-5 s —, FASTSIM every 1e-4 s, the
+    other rails' stresses at the recorded steps.  ``reference()`` gives solver 0.3.0's
+    configuration, which the fast one is checked against on 69 cases, the conical-tread
+    comparison passage included (tests/highfidelity/test_fast_solver.py, docs/notes.md
+    Issue 21).  Solver 0.4.0's fast configuration (rotary inertia × 2 and the heel bolts
+    tied, Δt = 1e-4/3 s) was a third faster but moved the point-rail tip's small peaks
+    by up to 1.08 % of a passage's highest after a wheel flight on the softer support of
+    issue 24 (goal 1 %), and the levers stay selectable (``rotary_inertia_scale``,
+    ``tie_heel_bolts``, ``max_dt_s``).
 
     lead_start_m : leading axle position at t = 0 (before the point-rail tip)
     trail_end_m : the run ends when the trailing axle reaches this x
     dt_s : time step; ``None`` → min(max_dt_s, dt_stability_fraction × the explicit
         stability limit of the integrated track model)
     max_dt_s, dt_stability_fraction : the automatic step's cap and its fraction of the
-        (undamped) stability limit of the integrated model (fast: 1e-4/3 s — three steps
+        (undamped) stability limit of the integrated model (fast: 2.5e-5 s — four steps
         per recorded sample — and 0.85, the margin for the Hertz springs; reference:
         1e-5 s and 0.5, the margin for the Hertz springs and the explicit damping, which
         alone limits Zhai's method to ≈ 2e-5 s on the default turnout)
@@ -55,14 +53,14 @@ class SolverSettings:
         ``"zhai"`` (reference: Zhai's explicit two-step method, damping explicit); the
         vehicle is always integrated with Zhai's method
     rotary_inertia_scale : factor on the lumped rotary inertia of every rotational track
-        DOF (rails' θ, ψ; baseplates' roll), :mod:`.numerics` (fast 2, reference 1)
+        DOF (rails' θ, ψ; baseplates' roll), :mod:`.numerics` (fast and reference 1)
     tie_heel_bolts : the heel bolts as rigid ties instead of 10 MN/mm springs
-        (:mod:`.numerics`; fast True, reference False)
+        (:mod:`.numerics`; fast and reference False)
     all_peaks_every_step : peaks of every rail's sections over every step (reference);
         False: the point rail's sections (the outputs) every step, the other rails' at
         the recorded steps
     record_dt_s : history sampling interval (peaks are taken over every step)
-    tangential_every : FASTSIM refresh interval in steps (fast 3, reference 10: both
+    tangential_every : FASTSIM refresh interval in steps (fast 4, reference 10: both
         1e-4 s)
     history_length_m : point-rail sections (from the tip) whose history is recorded
     max_lost_contact_s : a wheel may leave every rail this long: a short flight over the
@@ -79,14 +77,14 @@ class SolverSettings:
     lead_start_m: float = -4.0
     trail_end_m: float = 4.0
     dt_s: float | None = None
-    max_dt_s: float = 1e-4 / 3
+    max_dt_s: float = 2.5e-5
     dt_stability_fraction: float = 0.85
     track_integrator: str = "imex"
-    rotary_inertia_scale: float = 2.0
-    tie_heel_bolts: bool = True
+    rotary_inertia_scale: float = 1.0
+    tie_heel_bolts: bool = False
     all_peaks_every_step: bool = False
     record_dt_s: float = 1e-4
-    tangential_every: int = 3
+    tangential_every: int = 4
     fastsim_nx: int = 8
     fastsim_ny: int = 6
     history_length_m: float = 6.0

@@ -4,9 +4,9 @@ Reference: the solver's reference configuration, ``SolverSettings.reference()`` 
 solver 0.3.0's numerics (Zhai's explicit method on the whole model at Δt = 1e-5 s, a
 third of its stability limit, every section's peak over every step, FASTSIM every 1e-4 s),
 converged in Δt (halving it moves the nominal passages' peaks by < 0.01 %,
-test_convergence.py).  The fast default integrates the same model, with its rotary
-inertia doubled and the heel bolts tied, by the implicit–explicit track step at
-1e-4/3 s (highfidelity/solver/numerics.py); it must reproduce the reference's outputs
+test_convergence.py).  The fast default (solver 0.5.0) integrates the same model by the
+implicit–explicit track step at 2.5e-5 s (highfidelity/solver/numerics.py); it must
+reproduce the reference's outputs
 on the same case within the accuracy goal of issue 21
 (:data:`highfidelity.solver.accuracy.ACCURACY_GOAL`): critical-section peak 0.5 %, every
 point-rail section's peak 1 % of the passage's highest, peak wheel-load factor 1 %, wheel
@@ -14,8 +14,9 @@ flight 0.2 ms, the critical section's rainflow damage-equivalent stress 1 %.  Bo
 configurations run on ``Turnout.default()`` (whatever support the default turnout has).
 
 Default tier: the two nominal passages.  Slow tier: the other regression passages of
-tools/passage_regression.py (the conical-tread one an expected failure, a documented
-exception: the comparison model, not the production contact) and 32 random cases per
+tools/passage_regression.py (the conical-tread comparison passage included: solver
+0.4.0's fast configuration missed the goal there, and on three random cases, by its
+doubled rotary inertia and the ripples it counted) and 32 random cases per
 vehicle, a Latin hypercube (seed 21) over ±3 σ of every input, so that each input reaches
 its ±3 σ tails.
 """
@@ -87,15 +88,11 @@ def test_regression_passages_match_the_reference(name):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "documented exception (docs/notes.md Issue 21, README Performance): the conical-tread "
-    "comparison model's violent landing (7 ms flight, 4.4x wheel load) - the point-rail "
-    "tip's small peaks move by 1.4 % of the passage's highest (0.59 -> 1.47 MPa at x = 0, "
-    "the doubled rotary inertia); the profile contact meets the goal"))
 def test_cone_passage_matches_the_reference():
     """Reference: the reference configuration with the conical-tread contact model in both
-    configurations.  Expected to miss the goal (strict: a pass means the exception and its
-    documentation are out of date)."""
+    configurations: the nominal passenger's 7 ms flight and its landing at 4.4 × the
+    static wheel load (solver 0.4.0's fast configuration moved the tip's small peaks there
+    by 1.4–2.0 % of the highest: a documented exception, now gone)."""
     case, settings = REGRESSION_CASES["passenger_cone"]
     assert_within_goal(deviation(case, **settings), "passenger_cone")
 

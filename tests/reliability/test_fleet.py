@@ -152,21 +152,21 @@ def test_frog_life_fleet_on_the_command_line(tmp_path, capsys):
 
 
 #: ``frog life --json`` with every default (2e5 samples, seed 0, the default traffic and
-#: the shipped models); re-pinned with the solver-0.4.0 models (issue 20 pinned it across
+#: the shipped models); re-pinned with the solver-0.5.0 models (issue 20 pinned it across
 #: the vehicles-as-data change, bit for bit).
-DEFAULT_ANSWER = {  # solver 0.4.0 models (fast configuration, plate pad per baseplate)
-    "99": {"life_years_quantiles": [37.85062566302383, 51.39913630572829, 67.8408969429404, 122.21111828776652],
-           "expected_life_years": 113.59192205943685, "min_life_passages": 17535332.848072737,
-           "predictive_p50": [120.02997879107241, 123.92945939771529],
-           "members_p50": [121.7405688837549, 122.12933756395772]},
-    "99.9": {"life_years_quantiles": [17.13385521306972, 23.26686399795772, 30.709561212898176, 55.32134725623571],
-           "expected_life_years": 51.41969285443, "min_life_passages": 7937724.908610175,
-           "predictive_p50": [54.33401012029049, 56.09918929368688],
-           "members_p50": [55.10834350219718, 55.28432754899403]},
-    "99.99": {"life_years_quantiles": [8.885980221060258, 12.066688478506757, 15.926628895935568, 28.690822433607106],
-           "expected_life_years": 26.667341820941957, "min_life_passages": 4116672.264413885,
-           "predictive_p50": [28.178768482384548, 29.09422778949151],
-           "members_p50": [28.580354175187704, 28.67162322932714]},
+DEFAULT_ANSWER = {  # solver 0.5.0 models (the IMEX step alone at 2.5e-5 s, plate pad per baseplate)
+    "99": {"life_years_quantiles": [38.027525190301596, 51.62852639115614, 67.95913422374622, 122.3193607949797],
+           "expected_life_years": 113.42182323904885, "min_life_passages": 16973191.59288155,
+           "predictive_p50": [119.97636624244701, 124.13865194592049],
+           "members_p50": [121.62142839753743, 122.31312514425728]},
+    "99.9": {"life_years_quantiles": [17.213932380475665, 23.37070208364818, 30.76308372182973, 55.37034542770589],
+           "expected_life_years": 51.34269416525671, "min_life_passages": 7683260.241064449,
+           "predictive_p50": [54.309741310207166, 56.19388455353572],
+           "members_p50": [55.054412138973795, 55.36752273363503]},
+    "99.99": {"life_years_quantiles": [8.927509936169848, 12.120541109112292, 15.954386802713287, 28.716233923148582],
+           "expected_life_years": 26.62740866984824, "min_life_passages": 3984701.4980772357,
+           "predictive_p50": [28.166182163444223, 29.143338756963853],
+           "members_p50": [28.55238422791441, 28.714770014216715]},
 }
 
 

@@ -89,7 +89,6 @@ class Baseline:
             raise SystemExit(f"--baseline-tree: {tree} holds no highfidelity package "
                              f"(a checkout of this project is expected)")
         env = dict(os.environ, PYTHONPATH=str(root))
-        env.pop("FROG_CACHE_DIR", None)
         self.proc = subprocess.Popen([sys.executable, "-c", BASELINE, vehicle], cwd=root,
                                      env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True)

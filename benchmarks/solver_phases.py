@@ -74,10 +74,10 @@ def _rep_imex_operator(track, f, at, n):
 
 
 @njit(cache=True)
-def _rep_update(u, vt, at, at_prev, q, qd, av, av_prev, dt, imex, n):
+def _rep_update(u, vt, at, at_prev, q, qd, av, av_prev, scale, dt, imex, n):
     for _ in range(n):
         if imex:
-            imex_predict(u, vt, at, dt, False)
+            imex_predict(u, vt, at, scale, dt, False)
         else:
             zhai_predict(u, vt, at, at_prev, dt, 0.0, 0.0)
         zhai_predict(q, qd, av, av_prev, dt, 0.0, 0.0)
@@ -132,7 +132,8 @@ def phase_breakdown(solver, case, reps: int = 2000) -> dict:
         "stress_point": (_rep_stress, stress, 0, solver.n_point, u, normal, wx, cont, scratch, n),
         "stress_other": (_rep_stress, stress, solver.n_point, ns, u, normal, wx, cont, scratch, n),
         "update": (_rep_update, u.copy(), vt.copy(), at.copy() * 0, at.copy() * 0, q.copy(),
-                   qd.copy(), av.copy() * 0, av.copy() * 0, sim.dt,
+                   qd.copy(), av.copy() * 0, av.copy() * 0,
+                   track.g_post if track.g_post.size else np.ones(u.size), sim.dt,
                    sim.track_scheme == TRACK_IMEX, n),
         "books": (_rep_books, q, t, veh, cont, sim, wx, normal, lateral, wheel_n, lost, scratch,
                   n, max(1, n * nrec // calls)),

@@ -142,9 +142,12 @@ def zhai_predict(x, v, a, a_prev, dt, psi, phi):
 
 
 @njit(cache=True)
-def imex_predict(x, v, a, dt, first):
+def imex_predict(x, v, a, scale, dt, first):
     """The implicit–explicit track step's explicit part, in place (leapfrog form):
-    v_½ ← v_½ + a_n Δt (the first step: v_½ = v_0 + a_0 Δt/2), x_{n+1} = x_n + v_½ Δt.
+    v_½ ← v_½ + a_n Δt (the first step: v_½ = v_0 + a_0 Δt/2), x_{n+1} = x_n + v_½ Δt,
+    with ``a_n = scale · a`` per DOF (:func:`imex_accelerations` leaves G's diagonal
+    factor of the DOFs G does not couple to this pass, ``scale = track.g_post``; ones
+    for a complete ``a``).
 
     The step (explicit Newmark, β = 0, γ = 1/2, with the damping in the effective mass):
     ``x_{n+1} = x_n + v_n Δt + a_n Δt²/2``, ``v_½ = v_n + a_n Δt/2``,
@@ -161,7 +164,7 @@ def imex_predict(x, v, a, dt, first):
     """
     h = 0.5 * dt if first else dt
     for i in range(x.size):
-        v[i] += h * a[i]
+        v[i] += h * (a[i] * scale[i])
         x[i] += dt * v[i]
 
 
@@ -374,7 +377,7 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
             psi = ZHAI_PSI if step > 1 else 0.0
             phi = ZHAI_PHI if step > 1 else 0.0
             if sim.track_scheme == TRACK_IMEX:
-                imex_predict(u, vt, at, sim.dt, step == 1)
+                imex_predict(u, vt, at, track.g_post, sim.dt, step == 1)
             else:
                 zhai_predict(u, vt, at, at_prev, sim.dt, psi, phi)
             zhai_predict(q, qd, av, av_prev, sim.dt, psi, phi)

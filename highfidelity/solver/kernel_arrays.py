@@ -10,9 +10,10 @@ Two numberings, one per loop:
 * The IMEX loop (the fast default, issue 21): :func:`rail_permutation` — each rail's
   w, θ, v and ψ as four contiguous runs in node order, each run between two inert ghost
   DOFs.  A rail's beam stiffness then is a three-point stencil along the run
-  (:func:`stencil_layout`: per node, the 24 entries coupling its w, θ (v, ψ) rows to the
-  w, θ (v, ψ) of the node and its two neighbours, as 24 contiguous coefficient rows),
-  which the kernel streams without index arrays; everything else (the springs to
+  (:func:`stencil_layout`: per node, the entries coupling its w, θ (v, ψ) rows to the
+  w, θ (v, ψ) of the node and its two neighbours, as 16 contiguous coefficient rows —
+  the 24 entries less the eight the symmetry of K repeats), which the kernel streams
+  without index arrays; everything else (the springs to
   baseplates and between rails, the baseplates' own rows) is a short list of rows.
 
 May import: numpy, scipy, :mod:`highfidelity.track.model`, :mod:`.track_kernels`.
@@ -77,9 +78,23 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
 
     Returns ``(seg, coef, rest)``: ``seg`` (n_rails, 6) int64 — each rail's first
     coefficient column, node count, and the first kernel DOF of its w, θ, v and ψ runs;
-    ``coef`` (24, n_nodes) — for the w row of node i the entries to w_{i−1}, w_i,
-    w_{i+1}, θ_{i−1}, θ_i, θ_{i+1}, then the θ row's, the v row's (to v, ψ) and the ψ
-    row's; ``rest`` the remaining entries (CSR, same shape as ``Kp``).
+    ``coef`` (16, n_nodes + n_rails) — per rail m + 1 columns, per pair of rows (a, b) =
+    (w, θ), then (v, ψ), eight coefficient rows: the node's own block D_aa, D_ab, D_ba,
+    D_bb (D_xy[i] = K[x_i, y_i]; the column m is 0), then the couplings of neighbouring
+    nodes F_aa, F_ab, F_ba, F_bb with F_xy[i] = K[x_{i−1}, y_i] for i = 0 … m (0 at both
+    ends, where a ghost is the neighbour); ``rest`` the remaining entries (CSR, same
+    shape as ``Kp``).
+
+    The couplings of neighbouring nodes are symmetric — K[x_i, y_{i+1}] = K[y_{i+1},
+    x_i], to the bit: they come from the beam elements alone, whose matrices are
+    mirrored from one triangle (:func:`highfidelity.track.beam.stiffness_matrix`), and
+    both entries' duplicates are summed in the same order — so a node's row reads the
+    coupling to its left neighbour in the neighbour's column of the same array: 16
+    coefficient rows where the full stencil has 24, the same numbers (checked here: an
+    asymmetric coupling raises).  The node's own block keeps both D_ab and D_ba: the
+    condensed end stiffness (:func:`highfidelity.track.assembly._end_stiffness`) is
+    symmetric only to rounding (the elastic-baseplate study's ends differ in the last
+    bit).
     """
     n = perm.size
     inv = np.full(track.ndof, -1, dtype=np.int64)
@@ -92,7 +107,7 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
         m = r.n_nodes
         runs = [int(inv[d[0]]) for d in (r.dof_w, r.dof_theta, r.dof_v, r.dof_psi)]
         seg.append([start, m, *runs])
-        c = np.zeros((24, m))
+        full = np.zeros((24, m))  # the 24 entries per node: w row to w_{i−1 … i+1}, θ_…
         i = np.arange(m)
         for pair, (ra, rb) in enumerate(((runs[0], runs[1]), (runs[2], runs[3]))):
             for row_k, row_run in enumerate((ra, rb)):
@@ -101,11 +116,24 @@ def stencil_layout(track: TrackModel, perm: np.ndarray, Kp: sp.csr_matrix) -> tu
                         slot = 12 * pair + 6 * row_k + 3 * col_k + (shift + 1)
                         ok = (i + shift >= 0) & (i + shift < m)
                         a, b = row_run + i[ok], col_run + i[ok] + shift
-                        c[slot, ok] = np.asarray(Kp[a, b]).ravel()
+                        full[slot, ok] = np.asarray(Kp[a, b]).ravel()
                         sr.append(a)
                         sc.append(b)
+        c = np.zeros((16, m + 1))
+        for pair in range(2):
+            f, o = 12 * pair, 8 * pair
+            c[o, :m], c[o + 1, :m] = full[f + 1], full[f + 4]  # D_aa, D_ab
+            c[o + 2, :m], c[o + 3, :m] = full[f + 7], full[f + 10]  # D_ba, D_bb
+            c[o + 4, 1:], c[o + 5, 1:] = full[f + 2], full[f + 5]  # a_i to a_{i+1}, b_{i+1}
+            c[o + 6, 1:], c[o + 7, 1:] = full[f + 8], full[f + 11]  # b_i to a_{i+1}, b_{i+1}
+            mirrors = ((f + 0, c[o + 4, :m]), (f + 3, c[o + 6, :m]), (f + 6, c[o + 5, :m]),
+                       (f + 9, c[o + 7, :m]))
+            for slot, same in mirrors:
+                if not np.array_equal(full[slot], same):
+                    raise AssertionError(f"rail {r.name!r}: the stiffness stencil is not "
+                                         f"symmetric (entry {slot} of the 24)")
         coef_cols.append(c)
-        start += m
+        start += m + 1
     sr, sc = np.concatenate(sr), np.concatenate(sc)
     S = sp.csr_matrix((np.asarray(Kp[sr, sc]).ravel(), (sr, sc)), shape=Kp.shape)
     rest = Kp - S
@@ -187,10 +215,11 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
         C = Cp.tocoo()
         bsr = (K.indptr.astype(i64), K.indices.astype(i64), np.ascontiguousarray(K.data, dtype=float))
         coo = (C.row.astype(i64), C.col.astype(i64), C.data.astype(float))
-        stencil = (np.zeros((0, 6), dtype=i64), np.zeros((24, 0)), *empty_rows[:3],
+        stencil = (np.zeros((0, 6), dtype=i64), np.zeros((16, 0)), *empty_rows[:3],
                    np.zeros((0, 2)))
-        g = (none, np.zeros(0, dtype=i64), *empty_rows, np.zeros(1, dtype=i64),
-             np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, G_LANES, G_LANES)))
+        g = (none, none, np.zeros(0, dtype=i64), empty_rows[0], none, *empty_rows[1:],
+             np.zeros(1, dtype=i64), np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), none,
+             np.zeros((0, G_LANES, G_LANES)))
     else:
         bsr = (np.zeros(1, dtype=i64), np.zeros(0, dtype=i64), np.zeros((0, 2, 2)))
         coo = (np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), none)
@@ -204,9 +233,10 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
 
 def _imex_operator_layout(diag: np.ndarray, off: sp.csr_matrix) -> tuple:
     """TrackArrays' g_* and gb_* fields from G's diagonal and off-diagonal part (kernel
-    numbering): the coupled DOFs (every column of ``off``), the rows of the groups of at
-    most G_SMALL (or more than G_LANES) coupled DOFs as a row list, the other groups as
-    dense blocks (:func:`.track_kernels.imex_accelerations`)."""
+    numbering): the diagonal, the predictor's factor (the diagonal at the DOFs ``off``
+    has no row for, 1 at the others), the coupled DOFs (every column of ``off``), the
+    rows of the groups of at most G_SMALL (or more than G_LANES) coupled DOFs as a row
+    list, the other groups as dense blocks (:func:`.track_kernels.imex_accelerations`)."""
     off = sp.csr_matrix(off)
     off.eliminate_zeros()
     off.sort_indices()
@@ -227,6 +257,12 @@ def _imex_operator_layout(diag: np.ndarray, off: sp.csr_matrix) -> tuple:
     gb_vals = np.zeros((len(groups), G_LANES, G_LANES))
     for b, d in enumerate(groups):
         gb_vals[b, :d.size, :d.size] = off[d][:, d].toarray()  # zero diagonal
-    return (np.ascontiguousarray(diag), dofs.astype(i64), rows, ptr,
+    post = np.ascontiguousarray(diag).copy()  # imex_predict's factor (TrackArrays.g_post)
+    post[rows] = 1.0
+    post[gb_dofs] = 1.0
+    if not np.array_equal(np.union1d(rows, gb_dofs), np.unique(off.nonzero()[0])):
+        raise AssertionError("G: a row of the off-diagonal part is in neither list")
+    return (np.ascontiguousarray(diag), post, dofs.astype(i64), rows, diag[rows].copy(), ptr,
             np.searchsorted(dofs, cols).astype(i64), vals,
-            gb_ptr, gb_dofs, np.searchsorted(dofs, gb_dofs).astype(i64), gb_vals)
+            gb_ptr, gb_dofs, np.searchsorted(dofs, gb_dofs).astype(i64), diag[gb_dofs].copy(),
+            gb_vals)

@@ -28,14 +28,14 @@ class TrackArrays(NamedTuple):
     k_data: np.ndarray  # (nblocks, 2, 2)
     # the IMEX loop's stiffness: each rail as a three-point stencil along its w, θ, v, ψ
     # runs (seg: per rail its first coefficient column, node count and the runs' first
-    # DOFs; coef: 24 coefficient rows, see .kernel_arrays.stencil_layout); the other
+    # DOFs; coef: 16 coefficient rows, see .kernel_arrays.stencil_layout); the other
     # stiffness entries and the damping as one row list: the rows (xr_rows), per row r
     # the union of its stiffness and damping columns, ascending, at xr_ptr[r] …
     # xr_ptr[r + 1] − 1 (xr_cols) with both values (xr_vals[:, 0] stiffness, [:, 1]
     # damping; 0 where one of them has no entry).  Empty for Zhai's loop, which keeps
     # solver 0.3.0's BSR and COO arrays.
     st_seg: np.ndarray  # (n_rails, 6)
-    st_coef: np.ndarray  # (24, n_nodes)
+    st_coef: np.ndarray  # (16, n_nodes + n_rails)
     xr_rows: np.ndarray  # (n_rows,)
     xr_ptr: np.ndarray  # (n_rows + 1,)
     xr_cols: np.ndarray
@@ -51,8 +51,12 @@ class TrackArrays(NamedTuple):
     # (g_dofs), the rows (g_rows), CSR pointers, columns as positions in g_dofs, values;
     # empty for Zhai's method
     g_diag: np.ndarray
+    # the factor imex_predict applies to imex_accelerations' result: G's diagonal at the
+    # DOFs G does not couple, 1 at those it does (whose acceleration is complete)
+    g_post: np.ndarray
     g_dofs: np.ndarray
     g_rows: np.ndarray
+    g_rdiag: np.ndarray  # G's diagonal at g_rows (contiguous: the kernel reads no g_diag)
     g_ptr: np.ndarray
     g_cols: np.ndarray
     g_vals: np.ndarray
@@ -63,6 +67,7 @@ class TrackArrays(NamedTuple):
     gb_ptr: np.ndarray
     gb_dofs: np.ndarray
     gb_fs: np.ndarray
+    gb_diag: np.ndarray  # G's diagonal at gb_dofs
     gb_vals: np.ndarray  # (n_blocks, G_LANES, G_LANES)
 
 
@@ -77,24 +82,29 @@ G_LANES = 16
 
 @njit(cache=True)
 def imex_accelerations(track, a, fs):
-    """a ← G a in place: the IMEX step's accelerations from the force residual in ``a``.
+    """The IMEX step's accelerations from the force residual in ``a``, in place, less
+    the diagonal factor of the uncoupled DOFs: ``a ← G a`` at the DOFs G couples (the
+    rows of its off-diagonal part), the force left as it is at the others, whose
+    acceleration is ``g_post · a`` (``g_post`` = G's diagonal there, 1 at the coupled
+    DOFs): :func:`.integrator.imex_predict` takes that factor in its pass over every DOF,
+    which saves a pass over the ≈ 4,300 DOFs here (solver 0.5.0 scaled every DOF here).
     The forces of the coupled DOFs are kept in ``fs`` first (``fs``: scratch of
-    ``g_dofs.size + G_LANES``); then G's diagonal for every DOF; then the off-diagonal
-    entries: the small groups' rows as a row list, each larger group as a dense block
-    (its forces gathered into the tail of ``fs``, each row a sum over contiguous
-    values, no column index to load).
+    ``g_dofs.size + G_LANES``); then the off-diagonal entries: the small groups' rows as
+    a row list, each larger group as a dense block (its forces gathered into the tail of
+    ``fs``, each row a sum over contiguous values, no column index to load), each row's
+    sum starting from its diagonal term.
 
     Per row the same terms in the same order as one sum over its entries in column
     order (a block's DOFs ascending), so the same numbers: a block's diagonal term
-    0·f = ±0 changes no value (at most an exact zero's sign)."""
+    0·f = ±0 changes no value (at most an exact zero's sign); an uncoupled DOF's
+    ``(g · f)`` is formed in the predictor as here before, and a coupled one's ``s · 1``
+    is ``s``."""
     ng = track.g_dofs.size
     for k in range(ng):  # unsigned indices: no negative-index checks
         fs[k] = a[np.uint64(track.g_dofs[k])]
-    for i in range(a.size):
-        a[i] *= track.g_diag[i]
     for r in range(track.g_rows.size):
         i = np.uint64(track.g_rows[r])
-        s = a[i]
+        s = a[i] * track.g_rdiag[r]
         for k in range(track.g_ptr[r], track.g_ptr[r + 1]):
             s += track.g_vals[k] * fs[np.uint64(track.g_cols[k])]
         a[i] = s
@@ -106,7 +116,7 @@ def imex_accelerations(track, a, fs):
             fb[j] = fs[np.uint64(track.gb_fs[o + j])]
         for row in range(m):
             i = np.uint64(track.gb_dofs[o + row])
-            s = a[i]
+            s = a[i] * track.gb_diag[o + row]
             vals = track.gb_vals[b, row]
             for j in range(m):
                 s += vals[j] * fb[j]
@@ -141,13 +151,16 @@ def _stencil_matvec(seg, coef, x, out):
     ``out``, the caller zeroes the other rows).
 
     No index arrays and a fixed pattern per node: per rail and pair of rows ((w, θ),
-    then (v, ψ)), one pass over the run that streams the two rows' twelve coefficient
-    rows and, once for both, the two runs of x they couple (views: no index arithmetic,
-    so no negative-index checks, and a loop the compiler vectorises; the same product
-    as the rails' part of :func:`_bsr_sub_matvec`, summed in another order, and per
-    element the same operations in the same order as solver 0.4.0's one pass over the
-    nodes).  Both rows in one pass: 12–16 % less time than a pass per row (the x runs
-    loaded once; docs/performance.md), the same bits."""
+    then (v, ψ)), one pass over the run that streams the pair's eight coefficient rows
+    (:func:`.kernel_arrays.stencil_layout`: the node's block and the couplings to the
+    left neighbour, whose right coupling is the next column of the same row, K being
+    symmetric there) and, once for both rows, the two runs of x they couple (views: no index
+    arithmetic, so no negative-index checks, and a loop the compiler vectorises).  Per
+    element the same operations in the same order as solver 0.4.0's pass over the 24
+    coefficient rows — the same coefficients, read from fewer bytes (2 / 3 of the
+    stream) — and the same product as the rails' part of :func:`_bsr_sub_matvec`,
+    summed in another order.  Both rows in one pass: 12–16 % less time than a pass per
+    row (the x runs loaded once; docs/performance.md), the same bits."""
     for r in range(seg.shape[0]):
         c0 = seg[r, 0]
         m = seg[r, 1]
@@ -158,19 +171,15 @@ def _stencil_matvec(seg, coef, x, out):
             xb = x[db - 1:db + m + 1]
             oa = out[da:da + m]
             ob = out[db:db + m]
-            b = 12 * pair
-            k0 = coef[b, c0:c0 + m]  # the first row's (w or v) six coefficients
-            k1 = coef[b + 1, c0:c0 + m]
-            k2 = coef[b + 2, c0:c0 + m]
-            k3 = coef[b + 3, c0:c0 + m]
-            k4 = coef[b + 4, c0:c0 + m]
-            k5 = coef[b + 5, c0:c0 + m]
-            j0 = coef[b + 6, c0:c0 + m]  # the second row's (θ or ψ)
-            j1 = coef[b + 7, c0:c0 + m]
-            j2 = coef[b + 8, c0:c0 + m]
-            j3 = coef[b + 9, c0:c0 + m]
-            j4 = coef[b + 10, c0:c0 + m]
-            j5 = coef[b + 11, c0:c0 + m]
+            b = 8 * pair
+            daa = coef[b, c0:c0 + m]  # K[a_i, a_i]
+            dab = coef[b + 1, c0:c0 + m]  # K[a_i, b_i]
+            dba = coef[b + 2, c0:c0 + m]  # K[b_i, a_i]
+            dbb = coef[b + 3, c0:c0 + m]
+            faa = coef[b + 4, c0:c0 + m + 1]  # faa[i] = K[a_{i−1}, a_i] = K[a_i, a_{i−1}]
+            fab = coef[b + 5, c0:c0 + m + 1]  # K[a_{i−1}, b_i]
+            fba = coef[b + 6, c0:c0 + m + 1]  # K[b_{i−1}, a_i]
+            fbb = coef[b + 7, c0:c0 + m + 1]
             for i in range(m):
                 a0 = xa[i]
                 a1 = xa[i + 1]
@@ -178,10 +187,10 @@ def _stencil_matvec(seg, coef, x, out):
                 b0 = xb[i]
                 b1 = xb[i + 1]
                 b2 = xb[i + 2]
-                oa[i] = 0.0 - ((k0[i] * a0 + k1[i] * a1 + k2[i] * a2)
-                               + (k3[i] * b0 + k4[i] * b1 + k5[i] * b2))
-                ob[i] = 0.0 - ((j0[i] * a0 + j1[i] * a1 + j2[i] * a2)
-                               + (j3[i] * b0 + j4[i] * b1 + j5[i] * b2))
+                oa[i] = 0.0 - ((faa[i] * a0 + daa[i] * a1 + faa[i + 1] * a2)
+                               + (fba[i] * b0 + dab[i] * b1 + fab[i + 1] * b2))
+                ob[i] = 0.0 - ((fab[i] * a0 + dba[i] * a1 + fba[i + 1] * a2)
+                               + (fbb[i] * b0 + dbb[i] * b1 + fbb[i + 1] * b2))
 
 
 @njit(cache=True)
@@ -194,15 +203,32 @@ def _rows_sub_matvec2(rows, ptr, cols, vals, x, y, out):
     B's — a term 0·x = ±0 changes no sum (which starts at +0.0 and so never is −0.0),
     and a row without entries of A subtracts +0.0 — with one column index for both
     products, one load and store of ``out[i]`` and one loop.  The indices are taken as
-    unsigned: they are never negative, and no negative-index check runs."""
+    unsigned: they are never negative, and no negative-index check runs.
+
+    Rows of one and two entries (the default turnout: 463 and 459 of 1,094 — a rail
+    DOF's own damping, a rail DOF and its pad's baseplate) are written out, without the
+    inner loop's overhead; their sums keep the loop's first ``0.0 +`` (it turns a −0.0
+    product into +0.0, as the loop does), so every row gives the loop's bits."""
     for r in range(rows.size):
-        a = 0.0
-        b = 0.0
-        for k in range(ptr[r], ptr[r + 1]):
-            c = np.uint64(cols[k])
-            a += vals[k, 0] * x[c]
-            b += vals[k, 1] * y[c]
+        k = ptr[r]
+        n = ptr[r + 1] - k
         i = np.uint64(rows[r])
+        if n == 1:
+            c = np.uint64(cols[k])
+            a = 0.0 + vals[k, 0] * x[c]
+            b = 0.0 + vals[k, 1] * y[c]
+        elif n == 2:
+            c = np.uint64(cols[k])
+            d = np.uint64(cols[k + 1])
+            a = (0.0 + vals[k, 0] * x[c]) + vals[k + 1, 0] * x[d]
+            b = (0.0 + vals[k, 1] * y[c]) + vals[k + 1, 1] * y[d]
+        else:
+            a = 0.0
+            b = 0.0
+            for kk in range(k, k + n):
+                c = np.uint64(cols[kk])
+                a += vals[kk, 0] * x[c]
+                b += vals[kk, 1] * y[c]
         out[i] = (out[i] - a) - b
 
 

@@ -103,11 +103,12 @@ def imex_sdof(omega, zeta, dt, t_end, x0=1.0):
     g = 1.0 / (1.0 + 0.5 * dt * c)
     x, v = np.array([x0]), np.zeros(1)
     a = np.array([-k * x0])
+    ones = np.ones(1)  # a complete: no diagonal factor left to the predictor
     n = int(round(t_end / dt))
     hist = np.empty(n + 1)
     hist[0] = x0
     for step in range(1, n + 1):
-        imex_predict(x, v, a, dt, step == 1)
+        imex_predict(x, v, a, ones, dt, step == 1)
         a[0] = g * (-k * x[0] - c * v[0])  # v holds v_½: the damping's trapezoidal velocity
         hist[step] = x[0]
     return hist
@@ -204,3 +205,90 @@ def test_stencil_stiffness_product_equals_the_block_sparse_one():
     exact = -(track.K @ u + track.C @ v)
     for name in out:
         assert np.max(np.abs(out[name] - exact)) <= 1e-12 * np.max(np.abs(exact)), name
+
+
+def _elastic_seat_turnout():
+    """The elastic-baseplate study's turnout (a 30 kN/mm pad per rail seat): its
+    condensed end blocks are symmetric only to rounding (K[w, θ] ≠ K[θ, w] in the last
+    bit at five ends), the case the stencil's separate D_ab and D_ba rows are for."""
+    from highfidelity.geometry.turnout import Turnout
+
+    return Turnout.from_dict({"plate_pad_vertical_stiffness_n_per_m": 30e6,
+                              "plate_pad_stiffness_applies_to": "rail_seat"},
+                             base=Turnout.default())
+
+
+@pytest.mark.parametrize("which", ["default", "elastic_seat"])
+def test_symmetric_stencil_gives_the_full_stencils_bits(which):
+    """Reference: the full 24-entry stencil of solver 0.5.0, evaluated here in numpy with
+    the kernel's order of operations, ``0 − ((k0 a0 + k1 a1 + k2 a2) + (k3 b0 + k4 b1 +
+    k5 b2))`` per row from the entries of K itself — the kernel's 16-row layout (each
+    neighbour coupling read once, K's symmetry) must give the same bits, on a turnout
+    whose end blocks are asymmetric in the last bit as well."""
+    import scipy.sparse as sp
+
+    from highfidelity.geometry.turnout import Turnout
+    from highfidelity.solver.kernel_arrays import kernel_track_arrays, rail_permutation
+    from highfidelity.solver.numerics import implicit_damping_operator
+    from highfidelity.solver.track_kernels import _stencil_matvec
+    from highfidelity.track.assembly import build_track
+
+    track = build_track(Turnout.default() if which == "default" else _elastic_seat_turnout())
+    K = sp.csr_matrix(track.K)
+    asym = K - K.T
+    asym.eliminate_zeros()
+    assert (asym.nnz > 0) == (which == "elastic_seat")  # the case is what it says
+    perm = rail_permutation(track)
+    G = implicit_damping_operator(track.mass_lumped, track.C, 2.5e-5)
+    ta = kernel_track_arrays(track, perm, track.mass_lumped, [], G)
+    assert ta.st_coef.shape[0] == 16
+    real = perm >= 0
+    P = sp.csr_matrix((np.ones(int(real.sum())), (np.flatnonzero(real), perm[real])),
+                      shape=(perm.size, track.ndof))
+    Kp = sp.csr_matrix(P @ K @ P.T).toarray()
+    x = np.zeros(perm.size)
+    x[real] = np.random.default_rng(9).standard_normal(int(real.sum()))
+    got = np.zeros(perm.size)
+    _stencil_matvec(ta.st_seg, ta.st_coef, x, got)
+    for _, m, *runs in ta.st_seg:
+        for ra, rb in ((runs[0], runs[1]), (runs[2], runs[3])):
+            i = np.arange(m)
+            for row in (ra, rb):
+                k = [Kp[row + i, col + i + s] if s == 0 else
+                     np.where((i + s >= 0) & (i + s < m), Kp[row + i, (col + i + s) % perm.size], 0.0)
+                     for col in (ra, rb) for s in (-1, 0, 1)]
+                xa = [x[ra + i + s] for s in (-1, 0, 1)]
+                xb = [x[rb + i + s] for s in (-1, 0, 1)]
+                want = 0.0 - ((k[0] * xa[0] + k[1] * xa[1] + k[2] * xa[2])
+                              + (k[3] * xb[0] + k[4] * xb[1] + k[5] * xb[2]))
+                assert np.array_equal(got[row + i].view(np.int64), want.view(np.int64))
+
+
+def test_imex_operator_and_the_predictors_factor_give_G_f():
+    """Reference: G = (M + Δt/2·C)⁻¹ applied as a sparse matrix — the kernel's
+    accelerations (the coupled DOFs complete, the others' diagonal factor ``g_post``
+    left to the predictor) times ``g_post`` must equal G·f on the default track, to
+    round-off, and the coupled DOFs' factor is 1."""
+    import scipy.sparse as sp
+
+    from highfidelity.geometry.turnout import Turnout
+    from highfidelity.solver.kernel_arrays import kernel_track_arrays, rail_permutation
+    from highfidelity.solver.numerics import implicit_damping_operator
+    from highfidelity.solver.track_kernels import G_LANES, imex_accelerations
+    from highfidelity.track.assembly import build_track
+
+    track = build_track(Turnout.default())
+    perm = rail_permutation(track)
+    G = sp.csr_matrix(implicit_damping_operator(track.mass_lumped, track.C, 2.5e-5))
+    ta = kernel_track_arrays(track, perm, track.mass_lumped, [], G)
+    real = perm >= 0
+    f = np.random.default_rng(11).standard_normal(track.ndof)
+    a = np.zeros(perm.size)
+    a[real] = f[perm[real]]
+    imex_accelerations(ta, a, np.zeros(ta.g_dofs.size + G_LANES))
+    got = np.zeros(track.ndof)
+    got[perm[real]] = (a * ta.g_post)[real]
+    want = G @ f
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+    coupled = np.union1d(ta.g_rows, ta.gb_dofs)
+    assert coupled.size > 0 and np.all(ta.g_post[coupled] == 1.0)

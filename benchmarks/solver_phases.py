@@ -24,9 +24,9 @@ from numba import njit
 from highfidelity.kernel_cache import guard
 from highfidelity.solver.contact_kernel import contact_forces
 from highfidelity.solver.integrator import (
-    TRACK_IMEX, imex_accelerations, imex_predict, loaded_candidates, record_step,
-    run_coupled, section_peaks, track_forces, vehicle_forces, wheel_positions, wheels_off,
-    zhai_predict,
+    TRACK_IMEX, imex_accelerations, imex_predict, loaded_candidates, rail_section_map,
+    record_step, run_coupled, section_peaks, track_forces, vehicle_forces, wheel_positions,
+    wheels_off, zhai_predict,
 )
 
 guard(__file__, depends_on=("highfidelity",))  # its cached kernels compile the solver's in
@@ -64,7 +64,8 @@ def _rep_stress(stress, s0, s1, u, normal, wx, cont, out, n):
     sig = np.zeros(stress.dofs.shape[0])
     for _ in range(n):
         na = loaded_candidates(stress, cont, normal, active)
-        section_peaks(stress, s0, s1, u, normal, wx, active, na, out, 0, False, 0, sig)
+        mapped = rail_section_map(stress, u, sig, s0, s1)  # as the loop does
+        section_peaks(stress, s0, s1, u, normal, wx, active, na, out, 0, False, 0, sig, mapped)
 
 
 @njit(cache=True)

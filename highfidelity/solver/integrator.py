@@ -41,7 +41,7 @@ __all__ = [
     "ZHAI_PSI", "ZHAI_PHI", "TRACK_ZHAI", "TRACK_IMEX", "imex_predict", "imex_accelerations",
     "TrackArrays", "VehicleArrays", "StressArrays",
     "SimSettings", "Outputs", "zhai_predict", "integrate_linear", "run_coupled", "track_forces",
-    "vehicle_forces", "loaded_candidates", "section_peaks", "wheel_positions",
+    "vehicle_forces", "loaded_candidates", "section_peaks", "rail_section_map", "wheel_positions",
     "wheels_off",
     "record_step",
     "STATUS_OK", "STATUS_NONFINITE", "STATUS_DIVERGED", "STATUS_CONTACT_LOST", "STATUS_TEXT",
@@ -101,6 +101,15 @@ class StressArrays(NamedTuple):
     load_order: np.ndarray
     load_x0: np.ndarray
     load_len_max: float
+    # the IMEX loop's sections at consecutive nodes of a rail (every node of the rails
+    # other than the point rail, the point rail's nodes after its fine sections) as
+    # streams along the rail's w and θ runs (:func:`rail_section_map`): per stream its
+    # first section, section count, the w and θ of its first node (kernel DOFs) and its
+    # first column in rs_coef, ascending; rs_coef (6, n) the sections' coefficients in
+    # slot order (w, θ of nodes j − 1, j, j + 1; 0 where a term is zero).  Empty for
+    # Zhai's loop.
+    rs_seg: np.ndarray  # (n_streams, 5)
+    rs_coef: np.ndarray  # (6, n)
 
 
 class SimSettings(NamedTuple):
@@ -243,8 +252,49 @@ def loaded_candidates(stress, cont, normal, active):
 
 
 @njit(cache=True)
+def rail_section_map(stress, u, sig, s0, s1):
+    """sig ← the nodal map of the streamed sections in [s0, s1) (:class:`StressArrays`'
+    ``rs_*``: sections at consecutive nodes of a rail); returns the first section from
+    which on every section of [first, s1) is mapped (s1: none).  Per stream one pass
+    along the rail's w and θ runs, six contiguous coefficient rows, no index array (the
+    loop the compiler vectorises; the kernel's numbering puts each rail's w and θ in
+    runs between ghosts, :func:`.kernel_arrays.rail_permutation`).  The streams taken are
+    the last ones of [s0, s1), back to the first gap, so that [first, s1) is whole.
+
+    Per section the terms of :func:`section_peaks`' map in its order, the zero ones
+    included: a term 0·u = ±0 added to a sum that started at +0.0 changes no bit (the
+    map skips them), so the same numbers."""
+    seg = stress.rs_seg
+    first = s1
+    for q in range(seg.shape[0] - 1, -1, -1):
+        b = seg[q, 0]
+        m = seg[q, 1]
+        if b >= s1:
+            continue
+        if b + m != first or b < s0:
+            break
+        first = b
+        da = seg[q, 2]
+        db = seg[q, 3]
+        k = seg[q, 4]
+        xa = u[da - 1:da + m + 1]  # w_{j−1}, w_j, w_{j+1} at xa[j], xa[j + 1], xa[j + 2]
+        xb = u[db - 1:db + m + 1]
+        c0 = stress.rs_coef[0, k:k + m]
+        c1 = stress.rs_coef[1, k:k + m]
+        c2 = stress.rs_coef[2, k:k + m]
+        c3 = stress.rs_coef[3, k:k + m]
+        c4 = stress.rs_coef[4, k:k + m]
+        c5 = stress.rs_coef[5, k:k + m]
+        o = sig[b:b + m]
+        for j in range(m):
+            o[j] = (((((0.0 + c0[j] * xa[j]) + c1[j] * xb[j]) + c2[j] * xa[j + 1])
+                     + c3[j] * xb[j + 1]) + c4[j] * xa[j + 2]) + c5[j] * xb[j + 2]
+    return first
+
+
+@njit(cache=True)
 def section_peaks(stress, s0, s1, u, normal, wx, active, na, out, rec, recording, n_hist,
-                  sig):
+                  sig, mapped_from=-1):
     """Rail-bottom stress of sections s0 … s1 − 1 at this step — the nodal map plus the
     moment of the wheels standing on the section's element (statics of the loaded
     element; ``active[:na]`` the loaded candidates on the load rail,
@@ -258,8 +308,10 @@ def section_peaks(stress, s0, s1, u, normal, wx, active, na, out, rec, recording
     section's terms are added in the order of the wheels, as in one loop over the
     sections and the wheels (the same bits), without testing every section against
     every wheel.  No call per section: a numba call per section passes the tuples'
-    arrays as arguments and cost 20× the arithmetic (measured)."""
-    for s in range(s0, s1):
+    arrays as arguments and cost 20× the arithmetic (measured).  ``mapped_from`` (≥ 0):
+    ``sig[mapped_from:s1]`` holds the nodal map already (:func:`rail_section_map`'s
+    return), the map runs over [s0, mapped_from) only."""
+    for s in range(s0, s1 if mapped_from < 0 else mapped_from):
         acc = 0.0
         for j in range(stress.nterms[s]):  # the zero terms, skipped, add ±0: no bit
             acc += stress.coefs[s, j] * u[stress.dofs[s, j]]
@@ -388,11 +440,14 @@ def run_coupled(track, veh, cont, stress, sim, u, vt, q, qd, out):
         recording = step % sim.record_every == 0 and rec < out.time.size
         wheel_positions(q, t, veh, cont, sim, wx)
         na = loaded_candidates(stress, cont, normal, active)
+        # (the sections at consecutive nodes of a rail as streams along its runs first)
+        mapped = rail_section_map(stress, u, sig, 0, sim.n_every_step)
         section_peaks(stress, 0, sim.n_every_step, u, normal, wx, active, na, out, rec,
-                      recording, sim.n_hist, sig)
+                      recording, sim.n_hist, sig, mapped)
         if recording:
+            mapped = rail_section_map(stress, u, sig, sim.n_every_step, ns)
             section_peaks(stress, sim.n_every_step, ns, u, normal, wx, active, na, out, rec,
-                          recording, sim.n_hist, sig)
+                          recording, sim.n_hist, sig, mapped)
         # loss of contact per wheel (wheel 2·ws + 1 is the right one)
         if wheels_off(cont, normal, wheel_n, lost) > sim.max_lost_steps:
             # an unstable run also throws wheels off: report the cause

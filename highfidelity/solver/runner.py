@@ -95,6 +95,59 @@ def _load_lookup(elem_x0: np.ndarray, elem_len: np.ndarray) -> tuple:
     return (idx, np.ascontiguousarray(elem_x0[idx], dtype=float),
             float(elem_len[idx].max()) if idx.size else 0.0)
 
+#: The shortest run of sections at consecutive nodes streamed (shorter ones, such as a
+#: fine section that falls on a node, stay in the indexed map).
+MIN_STREAM = 8
+
+
+def _section_streams(track: TrackModel, rail_of: np.ndarray, x_of: np.ndarray,
+                     dofs: np.ndarray, coefs: np.ndarray, inv: np.ndarray) -> tuple:
+    """StressArrays' ``rs_seg`` and ``rs_coef``: the runs of sections at consecutive nodes
+    of a rail (at least MIN_STREAM) as streams along the rail's w and θ runs in the IMEX
+    loop's numbering ``inv`` (old DOF → kernel DOF).  Sections in the solver's order
+    (``rail_of``, ``x_of``; ``dofs`` in the old numbering and ``coefs`` in slot order).
+    Each section's non-zero terms go to the stream's slots w, θ of nodes j − 1, j, j + 1
+    by their DOF; a run is streamed only if every term finds its slot and in the order
+    of the section's own sum (so the stream adds the same terms in the same order)."""
+    segs, cols = [], []
+    ns, s, col = len(x_of), 0, 0
+    while s < ns:
+        r = track.rail(str(rail_of[s]))
+        nx = r.node_x_m
+        k = int(np.searchsorted(nx, x_of[s]))
+        e = s
+        while (e < ns and rail_of[e] == rail_of[s] and k + e - s < nx.size
+               and x_of[e] == nx[k + e - s]):
+            e += 1
+        if e - s < MIN_STREAM:
+            s += 1
+            continue
+        m = e - s
+        da, db = int(inv[r.dof_w[k]]), int(inv[r.dof_theta[k]])
+        c = np.zeros((6, m))
+        ok = True
+        for j in range(m):
+            want = [da + j - 1, db + j - 1, da + j, db + j, da + j + 1, db + j + 1]
+            last = -1
+            for t in np.flatnonzero(coefs[s + j] != 0.0):
+                d = int(inv[dofs[s + j, t]])
+                slot = want.index(d) if d in want else -1
+                if slot <= last:
+                    ok = False
+                    break
+                c[slot, j] = coefs[s + j, t]
+                last = slot
+            if not ok:
+                break
+        if ok:
+            segs.append([s, m, da, db, col])
+            cols.append(c)
+            col += m
+        s = e
+    return (np.array(segs, dtype=np.int64).reshape(-1, 5),
+            np.ascontiguousarray(np.concatenate(cols, axis=1) if cols else np.zeros((6, 0))))
+
+
 class Solver:
     """Compiled solver for one turnout and one vehicle definition."""
 
@@ -151,8 +204,12 @@ class Solver:
         # the contact and stress tables in the kernel's numbering
         ca = self.contact.arrays
         self.kernel_contact = ca._replace(vdofs=inv[ca.vdofs], ldofs=inv[ca.ldofs])
+        streams = (_section_streams(self.track, self.section_rail, self.section_x_m, dofs,
+                                    coefs, inv) if imex else
+                   (np.zeros((0, 5), dtype=np.int64), np.zeros((6, 0))))
         self.stress_arrays = StressArrays(*_nonzero_terms_first(inv[dofs], coefs),
-                                          *self._stress_terms, *_load_lookup(*loads[:2]))
+                                          *self._stress_terms, *_load_lookup(*loads[:2]),
+                                          *streams)
         self.build_s = time.perf_counter() - t0
         log.info("solver for %s built in %.2f s (%d track DOF)", self.vehicle_name, self.build_s,
                  self.track.ndof)

@@ -292,3 +292,38 @@ def test_imex_operator_and_the_predictors_factor_give_G_f():
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
     coupled = np.union1d(ta.g_rows, ta.gb_dofs)
     assert coupled.size > 0 and np.all(ta.g_post[coupled] == 1.0)
+
+
+@pytest.mark.parametrize("which", ["default", "elastic_seat"])
+def test_streamed_rail_sections_give_the_section_maps_bits(which):
+    """Reference: solver 0.5.0's section map — :func:`section_peaks`' sum over each
+    section's non-zero terms by DOF index — for the sections at consecutive nodes of a
+    rail (every node of the other rails, the point rail's after its fine sections); the
+    IMEX loop's streams along the rails' w and θ runs (:func:`rail_section_map`, zero
+    terms included) must give the same bits, and together with the indexed map cover
+    every section, in the loop's two calls (the point rail's every step, the rest at the
+    recorded steps)."""
+    from highfidelity.solver.integrator import Outputs, rail_section_map, section_peaks
+    from highfidelity.solver.runner import Solver
+
+    s = Solver("passenger", turnout=None if which == "default" else _elastic_seat_turnout())
+    st = s.stress_arrays
+    ns, npt = st.dofs.shape[0], s.n_point
+    rails = {str(s.section_rail[b]) for b in st.rs_seg[:, 0]}
+    assert rails == set(s.track.rail_names)  # every rail has its stream
+    u = np.zeros(s.perm.size)
+    real = s.perm >= 0
+    u[real] = np.random.default_rng(13).standard_normal(int(real.sum())) * 1e-4
+    out = Outputs(np.zeros(1), np.zeros((1, 1)), np.full(ns, -np.inf), np.full(ns, np.inf),
+                  np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 4)), np.zeros((1, 42)))
+    nc = s.kernel_contact.cand_ws.size
+    z, zi = np.zeros(nc), np.zeros(nc, dtype=np.int64)
+    want, got = np.zeros(ns), np.zeros(ns)
+    section_peaks(st, 0, ns, u, z, z, zi, 0, out, 0, False, 0, want)  # the indexed map
+    first = {}
+    for s0, s1 in ((0, npt), (npt, ns)):
+        first[s0] = rail_section_map(st, u, got, s0, s1)
+        section_peaks(st, s0, s1, u, z, z, zi, 0, out, 0, False, 0, got, first[s0])
+    assert first[npt] == npt and 0 < first[0] < npt  # the other rails whole, the point rail's nodes
+    assert np.all(want != 0.0)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))

@@ -44,3 +44,38 @@ def test_the_baseline_child_runs_that_trees_default_passage(tmp_path, monkeypatc
     assert reply["steps"] == p.meta["steps"] == 20160
     assert reply["max_peak_stress_mpa"] == float(p.peak_stress_mpa[p.critical_index])
     assert np.isfinite(reply["run_cpu_s"]) and reply["run_cpu_s"] > 0.0
+
+
+def _ab():
+    spec = importlib.util.spec_from_file_location("bench_solver_ab", ROOT / "benchmarks" / "solver_ab.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_solver_ab_refuses_a_directory_without_the_package_in_one_line(tmp_path):
+    with pytest.raises(SystemExit) as err:
+        _ab().import_tree(str(tmp_path), str(tmp_path / "work"))
+    msg = str(err.value)
+    assert msg.startswith("--tree: ") and "highfidelity" in msg and "\n" not in msg
+
+
+@pytest.mark.slow
+def test_solver_ab_runs_another_trees_solver_in_this_process(tmp_path, monkeypatch):
+    """This checkout against a renamed copy of itself in one process: both passages give
+    the same critical peak to the bit (the copy is the same solver, imported apart: its
+    modules are the alias's, not this tree's), and a ratio per pair."""
+    import sys
+
+    monkeypatch.setenv("FROG_CACHE_DIR", str(tmp_path / "cache"))
+    ab = _ab()
+    other = ab.import_tree(str(ROOT), str(tmp_path))
+    try:
+        assert other.__name__ == ab.ALIAS and other.__file__.startswith(str(tmp_path))
+        assert sys.modules[ab.ALIAS + ".solver.runner"].__file__.startswith(str(tmp_path))
+        res = ab.compare(other, "passenger", 1)
+    finally:
+        sys.path.remove(str(tmp_path))
+        for name in [m for m in sys.modules if m == ab.ALIAS or m.startswith(ab.ALIAS + ".")]:
+            del sys.modules[name]
+    assert res["same_peak"] and len(res["ratios"]) == 1 and res["ratios"][0] > 0.0

@@ -72,8 +72,8 @@ def test_solver_ab_runs_another_trees_solver_in_this_process(tmp_path, monkeypat
     other = ab.import_tree(str(ROOT), str(tmp_path))
     try:
         assert other.__name__ == ab.ALIAS and other.__file__.startswith(str(tmp_path))
-        assert sys.modules[ab.ALIAS + ".solver.runner"].__file__.startswith(str(tmp_path))
         res = ab.compare(other, "passenger", 1)
+        assert sys.modules[ab.ALIAS + ".solver.runner"].__file__.startswith(str(tmp_path))
     finally:
         sys.path.remove(str(tmp_path))
         for name in [m for m in sys.modules if m == ab.ALIAS or m.startswith(ab.ALIAS + ".")]:

@@ -13,7 +13,7 @@ bit (a bit-identical change must show it).
 
 Why in one process: on this shared 2-core host the same binary's passage takes 30–60 %
 longer from one minute to the next, and alternating processes (``solver.py
---baseline-tree``) see ±15 % per pair; passages interleaved within a process see the
+--baseline-tree``) see ±15–40 % per pair; passages interleaved within a process see the
 same host state and resolve a change of 5 % (docs/performance.md, the seventh lead
 session).  The copy compiles afresh in every run (its numba cache lives in the temporary
 directory): ≈ 1 min per vehicle before the timing.

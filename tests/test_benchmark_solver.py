@@ -12,11 +12,20 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def _bench():
-    spec = importlib.util.spec_from_file_location("bench_solver", ROOT / "benchmarks" / "solver.py")
+def _script(name: str):
+    """benchmarks/<name>.py as a module (the scripts are no package)."""
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "benchmarks" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _bench():
+    return _script("solver")
+
+
+def _ab():
+    return _script("solver_ab")
 
 
 def test_a_directory_without_the_package_is_refused_in_one_line(tmp_path):
@@ -44,13 +53,6 @@ def test_the_baseline_child_runs_that_trees_default_passage(tmp_path, monkeypatc
     assert reply["steps"] == p.meta["steps"] == 20160
     assert reply["max_peak_stress_mpa"] == float(p.peak_stress_mpa[p.critical_index])
     assert np.isfinite(reply["run_cpu_s"]) and reply["run_cpu_s"] > 0.0
-
-
-def _ab():
-    spec = importlib.util.spec_from_file_location("bench_solver_ab", ROOT / "benchmarks" / "solver_ab.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_solver_ab_refuses_a_directory_without_the_package_in_one_line(tmp_path):

@@ -217,7 +217,7 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
         coo = (C.row.astype(i64), C.col.astype(i64), C.data.astype(float))
         stencil = (np.zeros((0, 6), dtype=i64), np.zeros((16, 0)), *empty_rows[:3],
                    np.zeros((0, 2)))
-        g = (none, none, np.zeros(0, dtype=i64), empty_rows[0], none, *empty_rows[1:],
+        g = (none, np.zeros(0, dtype=i64), empty_rows[0], none, *empty_rows[1:],
              np.zeros(1, dtype=i64), np.zeros(0, dtype=i64), np.zeros(0, dtype=i64), none,
              np.zeros((0, G_LANES, G_LANES)))
     else:
@@ -233,8 +233,8 @@ def kernel_track_arrays(track: TrackModel, perm: np.ndarray, mass: np.ndarray,
 
 def _imex_operator_layout(diag: np.ndarray, off: sp.csr_matrix) -> tuple:
     """TrackArrays' g_* and gb_* fields from G's diagonal and off-diagonal part (kernel
-    numbering): the diagonal, the predictor's factor (the diagonal at the DOFs ``off``
-    has no row for, 1 at the others), the coupled DOFs (every column of ``off``), the
+    numbering): the predictor's factor (the diagonal at the DOFs ``off`` has no row
+    for, 1 at the others), the coupled DOFs (every column of ``off``), the
     rows of the groups of at most G_SMALL (or more than G_LANES) coupled DOFs as a row
     list, the other groups as dense blocks (:func:`.track_kernels.imex_accelerations`)."""
     off = sp.csr_matrix(off)
@@ -262,7 +262,7 @@ def _imex_operator_layout(diag: np.ndarray, off: sp.csr_matrix) -> tuple:
     post[gb_dofs] = 1.0
     if not np.array_equal(np.union1d(rows, gb_dofs), np.unique(off.nonzero()[0])):
         raise AssertionError("G: a row of the off-diagonal part is in neither list")
-    return (np.ascontiguousarray(diag), post, dofs.astype(i64), rows, diag[rows].copy(), ptr,
+    return (post, dofs.astype(i64), rows, diag[rows].copy(), ptr,
             np.searchsorted(dofs, cols).astype(i64), vals,
             gb_ptr, gb_dofs, np.searchsorted(dofs, gb_dofs).astype(i64), diag[gb_dofs].copy(),
             gb_vals)

@@ -46,17 +46,16 @@ class TrackArrays(NamedTuple):
     minv: np.ndarray  # inverse lumped mass (ndof,); 0 for padding DOFs; 1/Σm for a tie
     tie_ptr: np.ndarray  # (ngroups + 1,) rigid ties: DOF groups moving as one (may be empty)
     tie_dofs: np.ndarray  # the groups' DOFs, group g at tie_dofs[tie_ptr[g]:tie_ptr[g + 1]]
-    # TRACK_IMEX: G = T (Tᵀ(M + Δt/2 C)T)⁻¹ Tᵀ as its diagonal and, for the few rows
-    # the damping or the ties couple, its off-diagonal entries: the coupled DOFs
-    # (g_dofs), the rows (g_rows), CSR pointers, columns as positions in g_dofs, values;
-    # empty for Zhai's method
-    g_diag: np.ndarray
-    # the factor imex_predict applies to imex_accelerations' result: G's diagonal at the
-    # DOFs G does not couple, 1 at those it does (whose acceleration is complete)
+    # TRACK_IMEX: G = T (Tᵀ(M + Δt/2 C)T)⁻¹ Tᵀ as the factor imex_predict applies to
+    # imex_accelerations' result (g_post: G's diagonal at the DOFs G does not couple, 1
+    # at those it does, whose acceleration is complete) and, for the few rows the damping
+    # or the ties couple, its diagonal there and its off-diagonal entries: the coupled
+    # DOFs (g_dofs), the rows (g_rows), their diagonal (g_rdiag), CSR pointers, columns
+    # as positions in g_dofs, values; empty for Zhai's method
     g_post: np.ndarray
     g_dofs: np.ndarray
     g_rows: np.ndarray
-    g_rdiag: np.ndarray  # G's diagonal at g_rows (contiguous: the kernel reads no g_diag)
+    g_rdiag: np.ndarray
     g_ptr: np.ndarray
     g_cols: np.ndarray
     g_vals: np.ndarray

@@ -124,8 +124,13 @@ def contact_forces(u, q, qd, t, veh, cont, sim, ft, fv, normal_out, lateral_out,
         off = cont.node_off[r]
         e, le = _locate(cont.node_x, off, cont.node_n[r], xc)
         xi = (xc - cont.node_x[off + e]) / le
-        # cubic Hermite interpolation of the rail under the wheel (the Timoshenko
-        # interdependent shape differs by O(Φ) ≈ 1e-2 at 0.15 m elements)
+        # cubic Hermite interpolation of the rail under the wheel, and the same shape
+        # distributes the wheel's force.  The elements' Φ is ≈ 14 at 0.15 m (shear
+        # dominated), so the Timoshenko interdependent shape is a different one; but the
+        # stress recovery adds the Euler–Bernoulli fixed-end moment of a load inside an
+        # element, which is consistent with these Hermite nodal loads: the pair reads the
+        # exact static stress within 0.07 % off-centre in an element, the interdependent
+        # loads would be 1.2 % off (tests/highfidelity/test_stress.py)
         h0, h1, h2, h3 = hermite_shape_values(xi, le, 0.0)  # a tuple: nothing allocated
         i0 = off + e
         w_r = (h0 * u[cont.vdofs[i0, 0]] + h1 * u[cont.vdofs[i0, 1]]

@@ -188,3 +188,44 @@ def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
         for x in (1.95, 2.0, 2.05, 2.1, 2.15):
             i = int(np.argmin(np.abs(rec.x_m - x)))
             assert s[i] == pytest.approx(np.interp(x, ref.x_m, s_ref), rel=5e-4), (x_load, x)
+
+
+def test_wheel_load_off_centre_in_an_element_the_solvers_way():
+    """Statics of an off-centre wheel load, distributed as the time loop's contact does it
+    (cubic Hermite nodal loads, Φ = 0, on Timoshenko elements of Φ ≈ 14) and recovered
+    with the Euler–Bernoulli fixed-end moment diagram: reference, the mesh refined to 16
+    elements per span with a node under the load (exact for Timoshenko elements).  The
+    sections in the loaded element read the exact stress within 0.2 % (measured 0.07 %);
+    the element's interdependent nodal loads with the same recovery are 1.2 % off, so the
+    pairing of distribution and recovery is what makes it exact, and the check tells the
+    two apart."""
+    import dataclasses
+
+    from highfidelity.track.beam import hermite_shape
+    from highfidelity.track.model import _factor, static_solve
+    from highfidelity.track.stress import build_point_rail_sections, fixed_end_moment
+
+    t = Turnout.default()
+    coarse, fine = build_track(t), build_track(dataclasses.replace(t, elements_per_span=16))
+    rec = build_point_rail_sections(coarse, PointRailGeometry.from_file())
+    ref = build_stress_recovery(fine, ["point"])
+    x0, length, local, zi = rec.load_terms()
+    r = coarse.rail("point")
+    P = 100e3
+    for x_load in (1.9875, 2.0625):  # quarter points of the element 1.95–2.10 m
+        e, xi = coarse.locate("point", x_load)
+        L, phi = float(r.elem_length_m[e]), float(r.elem_phi_vertical[e])
+        assert phi > 10.0
+        a = x_load - x0
+        on = (a >= 0) & (a < length) & (length > 0)
+        load_term = np.where(on, zi * P * fixed_end_moment(local, np.clip(a, 0, length), length), 0.0)
+        s_ref = ref.stress(static_solve(fine, [("point", x_load, P)]))
+        inside = on & (rec.x_m > r.node_x_m[e] + 1e-9)
+        assert inside.sum() >= 2
+        for shape_phi, tol, close in ((0.0, 2e-3, True), (phi, 5e-3, False)):
+            f = np.zeros(coarse.ndof)
+            np.add.at(f, r.element_vertical_dofs()[e], P * hermite_shape(xi, L, shape_phi))
+            s = rec.stress(_factor(coarse).solve(f)) + load_term
+            err = np.max(np.abs(s[inside] / np.interp(rec.x_m[inside], ref.x_m, s_ref) - 1.0))
+            assert (err < tol) == close, (x_load, shape_phi, err)
+

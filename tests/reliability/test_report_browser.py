@@ -200,5 +200,5 @@ def test_section_screenshots(report, tmp_path):
 
 
 if __name__ == "__main__":  # python -m tests.reliability.test_report_browser REPORT_DIR OUT
-    for p in screenshot_sections(Path(sys.argv[1]), Path(sys.argv[2])):
+    for p in screenshot_sections(Path(sys.argv[1]).resolve(), Path(sys.argv[2])):
         print(p)

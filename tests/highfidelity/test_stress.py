@@ -160,6 +160,17 @@ def test_interior_node_averages_left_and_right_moments():
     assert sigma(u, edofs, kes, n)[1] == pytest.approx(0.5 * (left + right))
 
 
+def _load_term(rec, x_load, P):
+    """The sections whose element carries a load P at x_load, and the stress its
+    fixed-end moment diagram adds there (Pa; 0 elsewhere) — what the time loop adds."""
+    from highfidelity.track.stress import fixed_end_moment
+
+    x0, length, local, zi = rec.load_terms()
+    a = x_load - x0
+    on = (a >= 0) & (a < length) & (length > 0)
+    return on, np.where(on, zi * P * fixed_end_moment(local, np.clip(a, 0, length), length), 0.0)
+
+
 def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
     """Statics of the loaded element (issue 11, item 6): with a wheel load inside an
     element, the point-rail sections every 0.05 m (linear FE moment + the load's
@@ -168,7 +179,7 @@ def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
     import dataclasses
 
     from highfidelity.geometry.point_rail import PointRailGeometry
-    from highfidelity.track.stress import build_point_rail_sections, fixed_end_moment
+    from highfidelity.track.stress import build_point_rail_sections
     from highfidelity.track.assembly import build_track
     from highfidelity.track.model import static_solve
     from highfidelity.geometry.turnout import Turnout
@@ -177,13 +188,9 @@ def test_moment_inside_an_element_matches_a_mesh_with_a_node_there():
     coarse, fine = build_track(t), build_track(dataclasses.replace(t, elements_per_span=8))
     rec = build_point_rail_sections(coarse, PointRailGeometry.from_file())
     ref = build_stress_recovery(fine, ["point"])
-    x0, length, local, zi = rec.load_terms()
     P = 100e3
     for x_load in (2.025, 2.1):  # inside an element, then on a node; full section there
-        a = x_load - x0
-        on = (a >= 0) & (a < length) & (length > 0)
-        s = rec.stress(static_solve(coarse, [("point", x_load, P)]))
-        s = s + np.where(on, zi * P * fixed_end_moment(local, np.clip(a, 0, length), length), 0.0)
+        s = rec.stress(static_solve(coarse, [("point", x_load, P)])) + _load_term(rec, x_load, P)[1]
         s_ref = ref.stress(static_solve(fine, [("point", x_load, P)]))
         for x in (1.95, 2.0, 2.05, 2.1, 2.15):
             i = int(np.argmin(np.abs(rec.x_m - x)))
@@ -203,22 +210,19 @@ def test_wheel_load_off_centre_in_an_element_the_solvers_way():
 
     from highfidelity.track.beam import hermite_shape
     from highfidelity.track.model import _factor, static_solve
-    from highfidelity.track.stress import build_point_rail_sections, fixed_end_moment
+    from highfidelity.track.stress import build_point_rail_sections
 
     t = Turnout.default()
     coarse, fine = build_track(t), build_track(dataclasses.replace(t, elements_per_span=16))
     rec = build_point_rail_sections(coarse, PointRailGeometry.from_file())
     ref = build_stress_recovery(fine, ["point"])
-    x0, length, local, zi = rec.load_terms()
     r = coarse.rail("point")
     P = 100e3
     for x_load in (1.9875, 2.0625):  # quarter points of the element 1.95–2.10 m
         e, xi = coarse.locate("point", x_load)
         L, phi = float(r.elem_length_m[e]), float(r.elem_phi_vertical[e])
         assert phi > 10.0
-        a = x_load - x0
-        on = (a >= 0) & (a < length) & (length > 0)
-        load_term = np.where(on, zi * P * fixed_end_moment(local, np.clip(a, 0, length), length), 0.0)
+        on, load_term = _load_term(rec, x_load, P)
         s_ref = ref.stress(static_solve(fine, [("point", x_load, P)]))
         inside = on & (rec.x_m > r.node_x_m[e] + 1e-9)
         assert inside.sum() >= 2
@@ -228,4 +232,3 @@ def test_wheel_load_off_centre_in_an_element_the_solvers_way():
             s = rec.stress(_factor(coarse).solve(f)) + load_term
             err = np.max(np.abs(s[inside] / np.interp(rec.x_m[inside], ref.x_m, s_ref) - 1.0))
             assert (err < tol) == close, (x_load, shape_phi, err)
-

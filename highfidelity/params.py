@@ -33,7 +33,10 @@ class ParameterError(ValueError):
 
 def did_you_mean(name: str, choices) -> str:
     """Return ' (did you mean 'x'?)' for the closest of ``choices``, or ''."""
-    best = difflib.get_close_matches(str(name), list(choices), n=3, cutoff=0.5)
+    choices = list(choices)
+    by_lower = {str(c).lower(): c for c in choices}  # 'Frieght' → 'freight' as 'frieght' does
+    best = difflib.get_close_matches(str(name).lower(), list(by_lower), n=3, cutoff=0.5)
+    best = [by_lower[b] for b in best]
     if not best:
         return ""
     return " (did you mean " + " or ".join(repr(b) for b in best) + "?)"

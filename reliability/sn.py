@@ -395,7 +395,7 @@ class TrafficMix:
         """From ``"crh2=640,c70=750,c70-empty=750"`` (vehicles per day): each entry a preset,
         an alias (``passenger=640``) or a vehicle TOML file (``my/wagon.toml=300``, labelled
         by the file's ``name``)."""
-        from highfidelity.vehicle.presets import canonical_name, resolve_vehicle
+        from highfidelity.vehicle.presets import given_label, resolve_vehicle
 
         out: dict[str, float] = {}
         defs: dict[str, object] = {}
@@ -407,7 +407,7 @@ class TrafficMix:
             if not sep or not key:
                 raise ParameterError(f"traffic: expected NAME=VEHICLES_PER_DAY, got {part.strip()!r}")
             v = resolve_vehicle(key)  # unknown name → one line with a hint
-            label = key if canonical_name(key) is not None else v.name
+            label = given_label(key) or v.name
             if label in out:
                 raise ParameterError(f"traffic: {label} given twice")
             out[label] = check_number(f"traffic.{label}", value.strip(), 0.0)

@@ -105,7 +105,7 @@ def _vehicles(vehicle: str) -> tuple[str, ...]:
 
 def _definitions(vehicle: str) -> dict[str, Any]:
     """{label: Vehicle} of a ``--vehicle`` value (see :func:`_vehicles`)."""
-    from highfidelity.vehicle.presets import (PRESET_NAMES, VEHICLE_ALIASES, canonical_name,
+    from highfidelity.vehicle.presets import (PRESET_NAMES, VEHICLE_ALIASES, given_label,
                                               resolve_vehicle)
 
     if vehicle in ("both", "mix"):
@@ -117,7 +117,7 @@ def _definitions(vehicle: str) -> dict[str, Any]:
         raise ParameterError(f"--vehicle: unknown vehicle {vehicle!r}{did_you_mean(vehicle, choices)}; "
                              "allowed: both (passenger and freight), a preset, an alias or a "
                              "vehicle TOML file") from None
-    return {vehicle if canonical_name(vehicle) is not None else d.name: d}
+    return {given_label(vehicle) or d.name: d}
 
 
 @contextlib.contextmanager

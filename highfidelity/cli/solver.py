@@ -21,9 +21,9 @@ __all__ = ["register"]
 def _dir_name(given: str, vehicle) -> str:
     """The default output directory's suffix: the name given (``passenger``), or the
     vehicle's own name for a file (a path would nest directories)."""
-    from ..vehicle.presets import canonical_name
+    from ..vehicle.presets import given_label
 
-    return given if canonical_name(given) is not None else vehicle.name
+    return given_label(given) or vehicle.name
 
 
 # ---------------------------------------------------------------------- track --

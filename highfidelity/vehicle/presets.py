@@ -35,7 +35,7 @@ from .model import (PRESET_NAMES, VEHICLE_ALIASES, VEHICLE_CHOICES_TEXT, Vehicle
                     preset_file, vehicle_by_name)
 
 __all__ = ["PRESET_NAMES", "VEHICLE_ALIASES", "PRESET_TITLES", "VEHICLE_CHOICES_TEXT",
-           "preset", "preset_file", "canonical_name", "resolve_vehicle", "vehicle_digest",
+           "preset", "preset_file", "canonical_name", "given_label", "resolve_vehicle", "vehicle_digest",
            "vehicle_identity", "canonical_content", "check_vehicle_identity", "DIGEST_FORMAT"]
 
 #: One line per preset for help texts and reports.
@@ -53,10 +53,22 @@ def preset(name: str) -> Vehicle:
 
 
 def canonical_name(spec: str) -> str | None:
-    """The preset name ``spec`` stands for (itself or through an alias), else None."""
-    if spec in PRESET_NAMES:
-        return spec
-    return VEHICLE_ALIASES.get(spec)
+    """The preset name ``spec`` stands for (itself or through an alias, in any case:
+    ``CRH2`` is ``crh2``), else None."""
+    key = given_label(spec)
+    if key is None:
+        return None
+    return key if key in PRESET_NAMES else VEHICLE_ALIASES[key]
+
+
+def given_label(spec) -> str | None:
+    """The label a preset or alias is known by as given (``Passenger`` → ``passenger``,
+    ``CRH2`` → ``crh2``): the name as written, trimmed and in lower case, when it names a
+    preset or an alias; else None (a file is labelled by its vehicle's ``name``)."""
+    if not isinstance(spec, str):
+        return None
+    key = spec.strip().lower()
+    return key if key in PRESET_NAMES or key in VEHICLE_ALIASES else None
 
 
 def resolve_vehicle(spec: str | os.PathLike | Vehicle) -> Vehicle:
@@ -71,9 +83,10 @@ def resolve_vehicle(spec: str | os.PathLike | Vehicle) -> Vehicle:
     """
     if isinstance(spec, Vehicle):
         return spec
+    name = canonical_name(spec)
+    if name is not None:  # a preset or an alias, in any case
+        return load_preset(name)
     v = vehicle_by_name(spec)
-    if isinstance(spec, str) and canonical_name(spec.strip()) is not None:
-        return v
     taken = canonical_name(v.name)
     if taken is not None and vehicle_digest(v) != vehicle_digest(preset(taken)):
         raise ParameterError(f"{spec}: vehicle.name {v.name!r} is the preset {taken!r}'s name but "

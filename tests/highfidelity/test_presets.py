@@ -11,7 +11,8 @@ import pytest
 from highfidelity.params import ParameterError
 from highfidelity.vehicle.model import Vehicle
 from highfidelity.vehicle.presets import (PRESET_NAMES, VEHICLE_ALIASES, canonical_content,
-                                          preset, preset_file, resolve_vehicle, vehicle_digest)
+                                          canonical_name, given_label, preset, preset_file,
+                                          resolve_vehicle, vehicle_digest)
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = {"crh2": ROOT / "datasets" / "passenger" / "train" / "manifest.json",
@@ -137,6 +138,25 @@ def test_bad_vehicle_file_is_one_line(tmp_path, body, fragment):
         resolve_vehicle(p)
     msg = str(exc.value)
     assert fragment in msg and "\n" not in msg, msg
+
+
+def test_preset_names_and_aliases_in_any_case():
+    """The names as the docs write them (CRH2, C70) are the presets; the label is the
+    name given in lower case, so that a traffic mix or an output directory is the same
+    whichever way it was typed."""
+    assert resolve_vehicle("CRH2") is preset("crh2")
+    assert resolve_vehicle(" C70-Empty ") is preset("c70-empty")
+    assert resolve_vehicle("Freight") is preset("c70")
+    assert canonical_name("Passenger") == "crh2" and given_label("Passenger") == "passenger"
+    assert given_label("my/wagon.toml") is None and canonical_name("tram") is None
+    from reliability.sn import TrafficMix
+
+    mix = TrafficMix.parse("CRH2=640,Freight=1500")
+    assert mix.vehicles == ("crh2", "freight")
+    with pytest.raises(ParameterError, match="crh2 given twice"):
+        TrafficMix.parse("CRH2=640,crh2=10")
+    with pytest.raises(ParameterError, match="did you mean 'freight'"):
+        resolve_vehicle("Frieght")
 
 
 def test_unknown_vehicle_names_the_choices():

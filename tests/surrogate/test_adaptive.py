@@ -154,10 +154,17 @@ def test_resume_after_the_driver_is_killed(tmp_path, inprocess_scheduler):
 @pytest.mark.parametrize("rule", ["interval", "check"])
 def test_a_target_stops_the_design(tmp_path, rule):
     """A generous target ends the design before its budget, and says which one did; the
-    final model is trained and serves."""
+    final model is trained and serves.
+
+    The CRH2, because in the shortened passage (tests/passages.py) it crosses the transfer
+    and its critical section's peak is developed: an 18-run model of it gives a median-life
+    interval of ± 18–42 % and a check error (p95) of 6–8 % (seeds 1–3), well inside 0.99.
+    The C70 only reaches the transfer in those 45 ms, so its critical-section peak depends
+    on how far the wheel got, and the same tiny model's interval is ± 300 %: no target the
+    rules accept (≤ 1) would be met."""
     stop = (StopRules(median_life_rel_half_width=0.99, check_rel_error=None) if rule == "interval"
             else StopRules(median_life_rel_half_width=None, check_rel_error=0.99))
-    res = adaptive_design("freight", tmp_path / rule, budget=40, stop=stop, seed=1,
+    res = adaptive_design("passenger", tmp_path / rule, budget=40, stop=stop, seed=1,
                           final_ensemble=2, distill_samples=1024,
                           config=TrainConfig(max_epochs=60, patience=20), **TINY)
     assert res.stopped_by == rule

@@ -22,7 +22,7 @@ from typing import Any, ClassVar, Mapping, TypeVar
 import tomli_w
 
 __all__ = ["ParameterError", "Params", "param", "check_number", "did_you_mean",
-           "atomic_open", "atomic_write_text", "read_toml"]
+           "atomic_open", "atomic_write_text", "output_directory", "output_file", "read_toml"]
 
 P = TypeVar("P", bound="Params")
 
@@ -157,6 +157,44 @@ def atomic_open(path: str | Path, mode: str = "wb", *, sync_dir: bool = False):
             os.fsync(fd)
         finally:
             os.close(fd)
+
+
+def output_directory(path: str | Path, what: str = "--out", *, make: bool = True) -> Path:
+    """``path`` as a directory to write into, made with its parents (``make=False``: only
+    checked, before the work that fills it); a path that is a file, lies below one, or
+    cannot be made → one-line ParameterError naming ``what`` (the option) — never an
+    OSError traceback."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ParameterError(f"{what} {path}: exists and is not a directory")
+    up = path
+    while not up.exists() and up != up.parent:
+        up = up.parent
+    if not up.is_dir():
+        raise ParameterError(f"{what} {path}: {up} is not a directory")
+    if make:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ParameterError(f"{what} {path}: cannot make the directory "
+                                 f"({exc.strerror or exc})") from None
+    return path
+
+
+def output_file(path: str | Path, what: str = "--out", *, suffix: str | None = None) -> Path:
+    """``path`` as a file to (over)write: not a directory, its directory existing, and
+    ending in ``suffix`` (e.g. ``.parquet``) where one is given → else one-line
+    ParameterError naming ``what``."""
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise ParameterError(f"{what} {path}: expected a {suffix} file name")
+    if path.is_dir():
+        raise ParameterError(f"{what} {path}: is a directory (expected a file name)")
+    parent = path.parent
+    if not parent.is_dir():
+        why = f"{parent} is not a directory" if parent.exists() else f"directory {parent} does not exist"
+        raise ParameterError(f"{what} {path}: {why}")
+    return path
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .params import ParameterError, atomic_open
+from .params import ParameterError, atomic_open, output_file
 
 __all__ = ["check_table_path", "write_table"]
 
@@ -16,11 +16,7 @@ def check_table_path(flag: str, path: str | Path) -> Path:
     p = Path(path)
     if p.suffix.lower() not in (".csv", ".parquet"):
         raise ParameterError(f"{flag} {path}: the file name must end in .csv or .parquet")
-    if p.is_dir():
-        raise ParameterError(f"{flag} {path}: is a directory")
-    if not p.parent.is_dir() and str(p.parent) not in ("", "."):
-        raise ParameterError(f"{flag} {path}: directory {p.parent} does not exist")
-    return p
+    return output_file(p, flag)
 
 
 def write_table(df, path: str | Path) -> Path:

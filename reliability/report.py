@@ -40,7 +40,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from highfidelity.params import check_number
+from highfidelity.params import check_number, output_directory
 
 from .reporting.blocks import DEFAULT_VALIDATION, load_validation
 from .reporting.page import render_html, resolve_pointer
@@ -155,9 +155,8 @@ def build_report(out: str | Path = DEFAULT_OUT, *, model_dir=None,
     dirs = {v: d for v, (_, d) in loaded.items()}
     models_by = {v: m for v, (m, _) in loaded.items()}
     val = load_validation(validation)
-    out = Path(out)
-    figdir = out / "figures"
-    figdir.mkdir(parents=True, exist_ok=True)
+    out = output_directory(out, "--out")
+    figdir = output_directory(out / "figures", "--out")
     child = np.random.SeedSequence(seed).spawn(2 * len(vehicles))
     figures: dict[str, str] = {}
     life_results: dict[str, Any] = {}  # vehicle (or mix) → LifeResult, for the table

@@ -67,7 +67,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from highfidelity.params import ParameterError, check_number, did_you_mean
+from highfidelity.params import ParameterError, check_number, did_you_mean, output_directory
 from highfidelity.vehicle.model import VEHICLE_NAMES
 
 from .sn import LifeSettings
@@ -293,7 +293,7 @@ def validate(vehicle: str = "both", *, model_dir: str | Path | None = None,
     loaded = _load_models(vehicles, model_dir, models, defs)
     dirs = {v: d for v, (_, d) in loaded.items()}
     models = {v: m for v, (m, _) in loaded.items()}
-    out = Path(out)
+    out = output_directory(out, "--out", make=False)  # a bad --out refused before the runs
     runs = out / RUNS_DIR
     cases = {v: spot_check_cases(defs[v], spot_checks, seed=seed,
                                  law=getattr(models[v], "input_law", None)) for v in vehicles}

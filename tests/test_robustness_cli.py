@@ -562,3 +562,43 @@ def test_point_rail_file_bad_scalar_or_key(data, tmp_path_factory):
         PointRailGeometry.from_file(path)
     msg = str(exc.value)
     assert "\n" not in msg and frag in msg, msg
+
+
+# ------------------------------------------------------------------ output paths --
+@pytest.mark.parametrize("argv", [
+    ["simulate", "--vehicle", "freight", "--out", "{file}"],
+    ["simulate", "--vehicle", "freight", "--out", "{file}/below"],
+    ["static", "--rail", "plain", "--position-m", "-8", "--out", "{file}"],
+    ["geometry", "--vehicle", "freight", "--out", "{file}"],
+    ["design", "--vehicle", "freight", "--n", "4", "--seed", "1", "--out", "{file}/d.parquet"],
+    ["design", "--vehicle", "freight", "--n", "4", "--seed", "1", "--out", "{dir}"],
+    ["design", "--vehicle", "freight", "--n", "4", "--seed", "1", "--out", "{dir}/d.csv"],
+    ["validate", "--spot-checks", "1", "--out", "{file}"],
+    ["report", "--samples", "1000", "--out", "{file}"],
+    ["life", "--samples", "1000", "--csv", "{file}/life.csv"],
+])
+def test_an_output_path_that_cannot_be_used_is_one_line(argv, capsys, tmp_path):
+    """An ``--out`` that is a file, lies below one or is a directory where a file is
+    written: one line naming the option and the path, exit code 2, nothing written (the
+    checks run before the work; the reference is the file system's own state)."""
+    f = tmp_path / "afile"
+    f.write_text("not a directory")
+    argv = [a.format(file=f, dir=tmp_path) for a in argv]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    rc, err = run(argv, capsys)
+    assert_one_line_error(rc, err, argv[-2], str(tmp_path))
+    assert sorted(p.name for p in tmp_path.iterdir()) == before and f.read_text() == "not a directory"
+
+
+def test_a_file_system_error_is_one_line_exit_1(capsys, tmp_path, monkeypatch):
+    """An OSError in a command (here: the report's writer refused by the system) gives
+    one line naming the file, exit code 1 (not bad input), no traceback."""
+    import reliability.report as report
+
+    def refuse(*_a, **_k):
+        raise PermissionError(13, "Permission denied", str(tmp_path / "report.html"))
+
+    monkeypatch.setattr(report, "output_directory", refuse)
+    rc, err = run(["report", "--samples", "1000", "--out", str(tmp_path)], capsys)
+    assert rc == 1 and "Traceback" not in err and err.strip().count("\n") == 0, err
+    assert "report.html: Permission denied" in err

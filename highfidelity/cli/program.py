@@ -221,7 +221,8 @@ def progress_bar(args, *, total: float | None, desc: str, unit: str, scale: bool
 def run_program(prog: str, args) -> int:
     """Run a parsed command's handler the way every program of the toolkit does: logging
     at WARNING (INFO with ``-v``; third-party libraries too, :func:`quiet_libraries`), a
-    ParameterError as one line ``PROG: error: …`` with exit code 2, Ctrl-C as
+    ParameterError as one line ``PROG: error: …`` with exit code 2, a file-system error
+    (``OSError``) as one line naming the file with exit code 1, Ctrl-C as
     ``PROG: interrupted`` with 130, a closed pipe (``frog life --json | head``) quietly."""
     import logging
 
@@ -240,6 +241,13 @@ def run_program(prog: str, args) -> int:
     except ParameterError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        # a file the system refused (disk full, permissions, a path that is not what it
+        # should be): one line naming it, exit 1; the traceback with -v, for a report
+        logging.getLogger(prog).info("the file system's error in full", exc_info=True)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{prog}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

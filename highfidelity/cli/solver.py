@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from ..geometry.turnout import load_turnout
-from ..params import ParameterError
+from ..params import ParameterError, output_directory
 from .program import (add_contact_model_arg, add_turnout_arg, add_vehicle_arg, add_vehicle_args,
                       announce_compilation, json_format, parse_sets, print_json)
 
@@ -94,8 +94,7 @@ def _cmd_static(args) -> int:
     if args.out:
         from ..plots import plot_static
 
-        out_dir = Path(args.out)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        out_dir = output_directory(args.out)
         from ..runs.dataset import atomic_write_text
 
         atomic_write_text(out_dir / "static.json", json.dumps(out, indent=2))
@@ -138,6 +137,8 @@ def _cmd_simulate(args) -> int:
     turnout = load_turnout(args.turnout)
     make = SolverSettings.reference if args.reference else SolverSettings
     settings = make(contact_model=args.contact_model)
+    out_dir = Path(args.out) if args.out else Path("out") / f"simulate-{_dir_name(args.vehicle, vehicle)}"
+    output_directory(out_dir, make=False)  # a bad --out is refused before the passage
     announce_compilation(args, "simulate")
     t0 = time.perf_counter()
     try:
@@ -148,8 +149,7 @@ def _cmd_simulate(args) -> int:
     summary = {"format": json_format("simulate"), **passage.summary()}
     summary.pop("speed_kmh")  # one key per number: it is inputs.speed_kmh
     summary["total_s"] = round(time.perf_counter() - t0, 3)
-    out_dir = Path(args.out) if args.out else Path("out") / f"simulate-{_dir_name(args.vehicle, vehicle)}"
-    out_dir.mkdir(parents=True, exist_ok=True)
+    output_directory(out_dir)
     from ..plots import plot_passage
 
     summary["passage_file"] = str(passage.save(out_dir / "passage.npz"))
@@ -183,6 +183,7 @@ def _cmd_geometry(args) -> int:
     vehicle = cli_vehicle(args.vehicle)
     turnout = load_turnout(args.turnout)
     out_dir = Path(args.out) if args.out else Path("out") / f"geometry-{_dir_name(args.vehicle, vehicle)}"
+    output_directory(out_dir, make=False)  # refused before the tables are built
     from ..vehicle.presets import vehicle_identity
 
     from ..solver.runner import contact_tables
@@ -191,7 +192,7 @@ def _cmd_geometry(args) -> int:
     contact = contact_tables(turnout, vehicle)
     result = {"format": json_format("geometry"), **frog_geometry(vehicle, turnout, contact=contact),
               **vehicle_identity(vehicle)}
-    out_dir.mkdir(parents=True, exist_ok=True)
+    output_directory(out_dir)
     from ..plots import plot_geometry
 
     result["figures"] = plot_geometry(result, out_dir)

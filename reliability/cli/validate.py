@@ -42,7 +42,7 @@ def _cmd_validate(args) -> int:
     tol = Tolerances(stress_rel_error_p95=args.stress_p95, stress_rel_error_max=args.stress_max,
                      life_log10_error_max=args.life_max, coverage_min=args.coverage_min)
     progress = show_progress(args)
-    from highfidelity.params import check_number
+    from highfidelity.params import check_number, output_directory
     from surrogate.shipped import checked_model_dir
 
     from highfidelity.cli import parse_model_args
@@ -55,6 +55,7 @@ def _cmd_validate(args) -> int:
     check_number("--seed", args.seed, 0, 2 ** 63 - 1, integer=True)
     if args.workers is not None and args.scheduler is None:
         check_number("workers", args.workers, 1, 4096, integer=True)
+    output_directory(args.out, "--out", make=False)
     if not args.json and not getattr(args, "quiet", False):
         print(f"validate: {_how_many(args.spot_checks, vehicles)} on the full solver ...",
               file=sys.stderr, flush=True)

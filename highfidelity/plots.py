@@ -213,7 +213,18 @@ def plot_static(result, path: str | Path) -> Path:
     a1.invert_yaxis()
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
-    a2.plot(result.sections_m, np.asarray(result.stress_pa) * 1e-6, "o-", ms=2)
+    xs, ss = result.stress_line()  # sections and load points: the max lies on it
+    a2.plot(xs, ss * 1e-6, "-", lw=0.9)
+    on_rail = [(float(x), float(sig)) for (r, x, _), sig
+               in zip(result.loads, result.load_point_stress_pa) if r == result.rail]
+    a2.plot(result.sections_m, np.asarray(result.stress_pa) * 1e-6, "o", ms=2)
+    if on_rail:
+        a2.plot([x for x, _ in on_rail], [v * 1e-6 for _, v in on_rail], "v", ms=5,
+                color="C3", label="under a wheel load")
+        a2.legend(fontsize=8)
+    max_pa, max_x = result.max_stress()
+    a2.annotate(f"max {max_pa * 1e-6:.1f} MPa at x = {max_x:.3f} m", (max_x, max_pa * 1e-6),
+                textcoords="offset points", xytext=(8, -4), fontsize=8)
     a2.set_xlabel("x from the point-rail tip [m]")
     a2.set_ylabel(f"rail-bottom stress, {result.rail} rail [MPa]")
     a2.grid(alpha=0.3)

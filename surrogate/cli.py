@@ -187,7 +187,8 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
     add_vehicle_args(p)  # the same --vehicle / --set as `frog simulate`
     from highfidelity.cli import add_model_dir_arg
 
-    add_model_dir_arg(p, help=f"surrogate model directory, or one holding a model directory per "
+    add_model_dir_arg(p, help=f"surrogate model directory (DIR, or VEHICLE=DIR as life and "
+                              f"validate take it), or one holding a model directory per "
                               f"vehicle (default: the shipped model of crh2 / c70 in "
                               f"{MODELS_ROOT}); it must have been trained for this vehicle")
     p.add_argument("--extrapolate", action="store_true",
@@ -197,6 +198,27 @@ def _add_predict_args(p: argparse.ArgumentParser) -> None:
                    help="also write the stress table (one row per section) as CSV, or Parquet "
                         "when FILE ends in .parquet")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def _predict_model_dir(value, given: str, vehicle):
+    """``--model-dir DIR`` or ``VEHICLE=DIR`` (the form ``life`` and ``validate`` take, and
+    the one the "ships no model" message suggests): the directory, the name before ``=``
+    being the vehicle asked about (its name, or the preset or alias it was given as)."""
+    if value is None:
+        return None
+    from highfidelity.cli import parse_model_args
+    from highfidelity.vehicle.presets import canonical_name
+
+    root, per = parse_model_args([value])
+    if not per:
+        return root
+    (name, path), = per.items()
+    same = {vehicle.name.lower(), given.strip().lower()}
+    if name.strip().lower() not in same and (canonical_name(name) is None
+                                            or canonical_name(name) != canonical_name(given)):
+        raise ParameterError(f"--model-dir {value}: predict answers for {vehicle.name}; give "
+                             f"DIR or {vehicle.name}=DIR")
+    return path
 
 
 def _cmd_predict(args) -> int:
@@ -217,7 +239,7 @@ def _cmd_predict(args) -> int:
         table_path = check_table_path("--csv", args.csv)
     from .shipped import checked_model_dir
 
-    mdir = checked_model_dir(vehicle, args.model_dir)
+    mdir = checked_model_dir(vehicle, _predict_model_dir(args.model_dir, args.vehicle, vehicle))
     model = load_model(mdir, vehicle=vehicle)
     out = predict_summary(model, case, extrapolate=args.extrapolate)
     out["model_dir"] = str(mdir)

@@ -126,20 +126,21 @@ def test_static_rail(name, capsys):
 
 
 # ----------------------------------------------- frog simulate / predict --set --
-def _bad_set_value():
-    return st.sampled_from(RANDOM_INPUTS).flatmap(
-        lambda r: st.tuples(st.just(r), bad_floats(r.lo, r.hi)))
-
-
 @HYP
-@given(cmd=st.sampled_from(["simulate", "predict"]), rv=_bad_set_value(),
-       veh=st.sampled_from(["passenger", "freight"]))
-def test_set_out_of_range(cmd, rv, veh, capsys):
-    """``--set NAME=VALUE`` outside the input's admissible range: checked before the
-    solver is built (simulate) or the model is loaded (predict)."""
-    r, v = rv
+@given(cmd=st.sampled_from(["simulate", "predict"]), r=st.sampled_from(RANDOM_INPUTS),
+       veh=st.sampled_from(["passenger", "freight"]), data=st.data())
+def test_set_out_of_range(cmd, r, veh, data, capsys):
+    """``--set NAME=VALUE`` outside the input's admissible range — the vehicle's own
+    (:func:`highfidelity.vehicle.case.vehicle_input_ranges`, inside the input's physical
+    range), named with the vehicle in every message whatever the value: checked before
+    the solver is built (simulate) or the model is loaded (predict)."""
+    from highfidelity.vehicle.case import vehicle_input_ranges
+    from highfidelity.vehicle.presets import canonical_name
+
+    lo, hi = vehicle_input_ranges(veh)[r.name]
+    v = data.draw(bad_floats(lo, hi))
     rc, err = run([cmd, "--vehicle", veh, f"--set={r.name}={num_arg(v)}"], capsys)
-    assert_one_line_error(rc, err, r.name, rng_text(r.lo, r.hi))
+    assert_one_line_error(rc, err, r.name, rng_text(lo, hi), f"for {canonical_name(veh)}")
 
 
 @HYP

@@ -78,6 +78,19 @@ class StaticResult:
         i = int(np.argmax(ss))
         return ss[i], xs[i]
 
+    def stress_line(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x m, stress Pa) along the loaded rail: its output sections and the load points
+        on it, in order of x — the line ``frog static``'s figure draws.  Between two of
+        these points no load acts, so the bending moment is linear in x there and the
+        polyline is the rail's stress line (up to the section's variation); its maximum is
+        :meth:`max_stress`'s."""
+        on_rail = [(float(x), float(sig)) for (r, x, _), sig
+                   in zip(self.loads, self.load_point_stress_pa) if r == self.rail]
+        xs = np.concatenate([np.asarray(self.sections_m, float), [x for x, _ in on_rail]])
+        ss = np.concatenate([np.asarray(self.stress_pa, float), [v for _, v in on_rail]])
+        order = np.argsort(xs, kind="stable")
+        return xs[order], ss[order]
+
     @property
     def load_at_position_n(self) -> float:
         return float(sum(f for r, x, f in self.loads if r == self.rail and abs(x - self.position_m) < 1e-9))

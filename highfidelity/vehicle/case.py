@@ -115,14 +115,15 @@ class Case:
         ranges = vehicle_input_ranges(v)
         for name, value in overrides.items():
             r = input_by_name(name)
-            lo, hi = ranges[name]
-            x = check_number(name, value, r.lo, r.hi)
-            if not lo <= x <= hi:
+            lo, hi = ranges[name]  # inside the physical range: one range in every message
+            try:
+                check_number(name, value, lo, hi)
+            except ParameterError as exc:
                 nom = nominal_inputs(v)[name]
                 raise ParameterError(
-                    f"{name}: {x:g} is out of range [{lo:g}, {hi:g}] for {v.name} (nominal "
-                    f"{nom:g} {r.unit}; the vehicle's range is its input law's ±"
-                    f"{TRUNCATION_SIGMA:g} sd{', and down to 1 km/h' if name == 'speed_kmh' else ''})")
+                    f"{exc} for {v.name} (nominal {nom:g} {r.unit}; the vehicle's range is its "
+                    f"input law's ±{TRUNCATION_SIGMA:g} sd"
+                    f"{', and down to 1 km/h' if name == 'speed_kmh' else ''})") from None
         return cls.nominal(v, **overrides)
 
     @classmethod

@@ -89,3 +89,17 @@ def test_validate_refuses_a_model_of_another_vehicle(tmp_path):
         validate("c70-empty", models={"c70-empty": default_model_dir("crh2")}, out=tmp_path,
                  spot_checks=2)
     assert not list(tmp_path.iterdir())
+
+
+def test_predict_takes_vehicle_equals_dir_as_its_message_says(capsys):
+    """``frog predict --vehicle X`` without a model says "give one with --model-dir X=DIR":
+    that form is taken (the name before ``=`` the vehicle asked about, as given or as
+    its preset), the answer is the plain DIR's; another vehicle's name is refused."""
+    d = str(default_model_dir("c70"))
+    assert main(["predict", "--vehicle", "freight", "--model-dir", d, "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)["peak_stress_mpa"]
+    for name in ("c70", "freight", "C70"):
+        assert main(["predict", "--vehicle", "freight", "--model-dir", f"{name}={d}", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["peak_stress_mpa"] == plain
+    assert main(["predict", "--vehicle", "freight", "--model-dir", f"crh2={d}"]) == 2
+    assert "predict answers for c70; give DIR or c70=DIR" in _err(capsys)

@@ -224,3 +224,19 @@ def test_bad_static_input_one_line_error(track, kwargs, match):
     with pytest.raises(ParameterError, match=match) as exc:
         static_check(track, **kwargs)
     assert "\n" not in str(exc.value)
+
+
+def test_stress_line_passes_through_the_loads_and_the_maximum(track, tmp_path):
+    """The line ``frog static`` draws: every output section and every load point on the
+    loaded rail, in order of x; a wheel between two nodes (x = 1.0 m on the point rail,
+    nodes every 0.15 m) is where the moment peaks, and the line holds that peak — the
+    reference is the result's own load-point stress from statics, which the nodes alone
+    miss (the walk-through saw 25.8 MPa plotted against 32.1 MPa printed)."""
+    from highfidelity.plots import plot_static
+
+    res = static_check(track, rail="point", position_m=1.0, axle_loads_n=[(1.0, P), (-1.5, P)])
+    x, s = res.stress_line()
+    assert np.all(np.diff(x) >= 0) and x.size == res.sections_m.size + 1  # the wing load is off it
+    assert s.max() == pytest.approx(res.max_stress()[0]) and x[np.argmax(s)] == pytest.approx(1.0)
+    assert s.max() == pytest.approx(res.stress_at_load_pa) and res.stress_pa.max() < 0.95 * s.max()
+    assert plot_static(res, tmp_path / "s.png").stat().st_size > 0

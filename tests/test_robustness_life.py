@@ -157,7 +157,8 @@ def test_frog_life_reports_out_of_range_samples(tmp_path, capsys):
     n_out = js["out_of_training_range_samples"]["freight"]
     assert 0 < n_out < 5000
     assert main(argv) == 0
-    assert f"note: {n_out} samples lay outside the surrogate's training range" in capsys.readouterr().out
+    assert (f"note: {n_out} of 5,000 samples ({100 * n_out / 5000:.2g} %) lay outside the box "
+            "the surrogate was trained on") in capsys.readouterr().out
 
 
 def test_engine_rejects_a_predictor_that_returns_nan():

@@ -145,7 +145,10 @@ def _cmd_life(args) -> int:
                 print(f"       warning: {w}")
     n_out = sum(result["out_of_training_range_samples"].values())
     if n_out:
-        print(f"  note: {n_out} samples lay outside the surrogate's training range")
+        n_all = int(result["samples"]) * len(result["out_of_training_range_samples"])
+        print(f"  note: {n_out} of {n_all:,} samples ({100.0 * n_out / n_all:.2g} %) lay outside "
+              "the box the surrogate was trained on (the input law's far tails; the network "
+              "extrapolates there)")
     n_pf = sum(result.get("p_fail_out_of_training_range_points", {}).values())
     if n_pf:
         print(f"  note: {n_pf} of the rare-event points lay outside the surrogate's training "

@@ -46,13 +46,14 @@ from .reporting.blocks import DEFAULT_VALIDATION, load_validation
 from .reporting.page import render_html, resolve_pointer
 from .reporting.sections import (SOBOL_LEVEL, VEHICLE_TITLES, comparison_section, mix_section,
                                  validation_section, vehicle_section)
+from .reporting.summary import summary_lines
 from .sn import LifeSettings
 
 log = logging.getLogger(__name__)
 
 __all__ = ["REPORT_FORMAT", "build_report", "render_html", "resolve_pointer",
            "DEFAULT_SAMPLES", "BOX_SAMPLES", "SOBOL_BASE_SAMPLES", "DEFAULT_VALIDATION",
-           "REPORT_TARGET_YEARS", "SOBOL_LEVEL", "VEHICLE_TITLES"]
+           "REPORT_TARGET_YEARS", "SOBOL_LEVEL", "VEHICLE_TITLES", "summary_lines"]
 
 #: 2: histogram counts once, no rail quantiles; 3: a probability never observed is null
 #: with its upper bound, distribution_version beside solver_version, the spot checks'

@@ -11,7 +11,7 @@ from pathlib import Path
 from highfidelity.cli import add_model_dir_arg, announce_compilation, command_line, integer, print_json, progress_bar
 
 from ..report import (DEFAULT_OUT, DEFAULT_SAMPLES, DEFAULT_VALIDATION, REPORT_TARGET_YEARS,
-                      build_report)
+                      build_report, summary_lines)
 
 __all__ = ["register"]
 
@@ -66,12 +66,8 @@ def _cmd_report(args) -> int:
     if args.json:
         print_json(rep)
         return 0
-    for v, d in rep["vehicles"].items():
-        lv = next(iter(d["life"]))
-        q = d["life"][lv]["life_years_quantiles"].get("p50")
-        print(f"  {v}: nominal peak {d['passage']['max_peak_stress_mpa']:.1f} MPa at x = "
-              f"{d['passage']['critical_section_m']:.2f} m; median life at {lv} % survival "
-              f"{'inf' if q is None else f'{q:.3g}'} years (this vehicle alone)")
+    for line in summary_lines(rep):
+        print(line)
     val = rep.get("validation")
     print(f"  validation: {'none found (run frog validate)' if not val else ('passed' if val['passed'] else 'FAILED')}")
     print(f"  figures: {Path(args.out) / 'figures'}  data: {Path(args.out) / 'report.json'}, "

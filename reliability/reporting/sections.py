@@ -75,6 +75,13 @@ def _model_block(model, directory) -> dict[str, Any]:
     return info
 
 
+def _interval_info(life_json: Mapping[str, Any]) -> dict[str, Any]:
+    """What the life query says of its calibrated interval of the median (``available``,
+    ``level``, ``method`` or ``note``; its samples are ``interval_samples`` already)."""
+    piv = life_json.get("predictive_interval") or {}
+    return {k: v for k, v in piv.items() if k != "samples"}
+
+
 def _passage_block(passage, source: str) -> dict[str, Any]:
     psum = passage.summary()
     return {"source": source, "inputs": psum["inputs"],
@@ -144,7 +151,8 @@ def vehicle_section(v: str, definition, model, model_dir: Path, figdir: Path, *,
         "life_query": {"samples": lj["samples"], "method": lj["method"], "wall_s": lj["wall_s"],
                        "out_of_training_range_samples": lj["out_of_training_range_samples"],
                        "ensemble_members_interval": lj["ensemble_members_interval"],
-                       "interval_samples": lj["interval_samples"], "traffic": lj.get("traffic")},
+                       "interval_samples": lj["interval_samples"], "traffic": lj.get("traffic"),
+                       "predictive_interval": _interval_info(lj)},
         "sobol": sobol,
         "model": _model_block(model, model_dir),
         "distribution": dist.to_dict(),
@@ -183,7 +191,8 @@ def mix_section(vehicle: str, sections_m, figdir: Path, *, query: Mapping[str, A
     block = {"traffic": mj.get("traffic"), "life": mix_life,
              "life_histogram_counts": mix_counts, "samples": mj["samples"],
              "wall_s": mj["wall_s"],
-             "out_of_training_range_samples": mj["out_of_training_range_samples"]}
+             "out_of_training_range_samples": mj["out_of_training_range_samples"],
+             "predictive_interval": _interval_info(mj)}
     say("traffic mix: P(life < target) by method")
     block["p_fail_by_method"] = pf_by_method(
         life_query, mj, vehicle=vehicle, model_dir=query["model_dir"], models=query["models"],

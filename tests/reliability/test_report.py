@@ -369,3 +369,83 @@ def test_a_negative_zero_is_written_without_its_sign(tmp_path):
     pg = Page({"a": -4e-5, "b": -0.0123}, tmp_path)
     assert ">0.000</span>" in str(pg.num("/a", ".3f"))
     assert ">-0.012</span>" in str(pg.num("/b", ".3f"))
+
+
+# ------------------------------------------------------------- walkthrough s12 --
+def _summary_rows(page: str) -> list[str]:
+    """The summary table's rows (the page's first table), as HTML."""
+    table = page.split("<h2>Summary</h2>", 1)[1].split("</table>", 1)[0]
+    return table.split("<tr>")[1:]
+
+
+def test_the_summary_table_says_where_each_number_is(report):
+    """The nominal passage's peak stress is written with the x of that peak, and the
+    life-critical section apart under its own name: a row read "critical section 2.70 m |
+    nominal peak stress 59.2 MPa", where 59.2 MPa was the peak at 1.00 m."""
+    root, _ = report
+    doc = json.loads((root / "out" / "report.json").read_text())
+    page = (root / "out" / "report.html").read_text()
+    head, *rows = _summary_rows(page)
+    assert "nominal passage (solver): peak stress at x" in head
+    assert "life-critical section" in head and ">critical section [m]" not in head
+    for v, row in zip(doc["vehicles"], rows):
+        cells = row.split("<td")
+        peak = next(c for c in cells if f'data-key="/vehicles/{v}/passage/max_peak_stress_mpa"' in c)
+        # the same cell: "<peak> MPa at <x> m", x the nominal passage's own peak section
+        assert re.search(rf'max_peak_stress_mpa">[\d.]+</span> MPa at <span class="num" '
+                         rf'data-key="/vehicles/{v}/passage/critical_section_m">[\d.]+</span> m', peak)
+        life_cell = next(c for c in cells if f'data-key="/vehicles/{v}/life/99/critical_section_m"' in c)
+        assert "passage" not in life_cell  # the life-critical section has a cell of its own
+    assert 'data-key="/mix/life/99/critical_section_m"' in rows[-1]
+    assert "The two need not coincide" in page
+
+
+def test_the_console_summary_names_both_places_and_the_traffic_mix(report):
+    """``frog report``'s text: per vehicle its life-critical section and median life, the
+    nominal peak with the x of that peak, and the traffic mix's line (it was missing),
+    worded as ``frog life``."""
+    from reliability.report import summary_lines
+    from reliability.reporting.summary import fmt_life
+
+    root, rep = report
+    lines = summary_lines(rep)
+    for v, d in rep["vehicles"].items():
+        lv = d["life"]["99"]
+        alone = next(i for i, t in enumerate(lines) if t.startswith(f"  {v} alone, "))
+        assert (f"survival 99 %: life-critical section x = {lv['critical_section_m']:.2f} m, median life "
+                f"{fmt_life(lv['life_years_quantiles']['p50'])} years") in lines[alone]
+        ps = d["passage"]
+        assert lines[alone + 1] == (f"    nominal passage (solver): peak {ps['max_peak_stress_mpa']:.1f} MPa "
+                                    f"at x = {ps['critical_section_m']:.2f} m")
+    mix = rep["mix"]["life"]["99"]
+    [line] = [t for t in lines if t.startswith("  traffic mix (")]
+    assert "passenger 640/day, freight 1500/day" in line
+    assert (f"survival 99 %: life-critical section x = {mix['critical_section_m']:.2f} m, median life "
+            f"{fmt_life(mix['life_years_quantiles']['p50'])} years") in line
+    # the fixture's models are uncalibrated: the life query's note, as frog life prints it
+    assert rep["mix"]["predictive_interval"]["available"] is False
+    assert "(calibrated surrogate interval: unavailable: " in line
+
+
+def test_the_console_summary_gives_the_calibrated_interval_as_frog_life():
+    from reliability.report import summary_lines
+
+    life = {"99": {"critical_section_m": 1.1, "life_years_quantiles": {"p50": 122.3467},
+                   "predictive_interval_life_years": {"p50": [119.976, 124.139]}}}
+    rep = {"vehicles": {
+        v: {"passage": {"max_peak_stress_mpa": 59.171, "critical_section_m": 1.0},
+            "life": {"99": {"critical_section_m": 2.7, "life_years_quantiles": {"p50": None},
+                            "predictive_interval_life_years": None}},
+            "life_query": {"predictive_interval": {"available": False, "level": None,
+                                                   "note": "unavailable: interval_samples = 0"}}}
+        for v in ("passenger", "freight")},
+        "mix": {"traffic": {"passenger": {"vehicles_per_day": 640.0},
+                            "freight": {"vehicles_per_day": 1500.0}},
+                "life": life, "predictive_interval": {"available": True, "level": 0.9}}}
+    lines = summary_lines(rep)
+    assert lines[-1] == ("  traffic mix (passenger 640/day, freight 1500/day), survival 99 %: "
+                         "life-critical section x = 1.10 m, median life 122 years (calibrated 90 % "
+                         "surrogate interval of the median: 120 .. 124 years)")
+    assert lines[2] == ("  freight alone, survival 99 %: life-critical section x = 2.70 m, median life "
+                        "inf years (calibrated surrogate interval: unavailable: interval_samples = 0)")
+    assert lines[3] == "    nominal passage (solver): peak 59.2 MPa at x = 1.00 m"

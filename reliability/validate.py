@@ -54,7 +54,15 @@ the surrogate's (ensemble mean).
   lies inside the ensemble members' [min, max] there (and, reported alongside, over all
   sections).  With K exchangeable members even a perfect ensemble covers the truth with
   probability (K − 1)/(K + 1) (67 % for K = 5), so coverage is reported but is not part
-  of the default verdict (``coverage_min = 0``).
+  of the default verdict (``coverage_min = 0``: then it is no entry of ``checks`` and the
+  text answer prints it as information, beside the calibrated interval's coverage);
+  ``--coverage-min`` above 0 makes it a check.
+
+  Neither coverage is gated against a binomial bound (e.g. the 5 % quantile of
+  Binomial(n, 0.9) for the calibrated interval: 6 of 8): the interval is calibrated on
+  runs drawn like the training design, while ``N − 1 − N//2`` of the N spot checks put an
+  input at ±3σ on purpose, so the checks are not the exchangeable draws such a bound
+  assumes, and 8 cases would resolve it only to ±10 points.
 """
 from __future__ import annotations
 
@@ -211,7 +219,8 @@ def summarize(results: Mapping[str, Mapping[str, Any]], *, tolerances: Tolerance
             "life_log10_error": "lg life(surrogate's max peak) - lg life(solver's max peak), "
                                 "peak cycle definition, decades (same at every survival level)",
             "coverage": "fraction of cases whose solver peak at its critical section lies inside "
-                        "the ensemble members' [min, max]",
+                        "the ensemble members' [min, max]; reported, a check of the verdict "
+                        "only with coverage_min > 0",
             "error_at_solver_critical_rel": "(surrogate - solver) at the solver's critical section "
                                             "/ the case's solver peak",
             "critical_location_failures": "cases whose surrogate puts the critical section "
@@ -221,7 +230,8 @@ def summarize(results: Mapping[str, Mapping[str, Any]], *, tolerances: Tolerance
             "interval_coverage": "fraction of cases whose solver peak at its critical section lies "
                                  "inside the surrogate's calibrated predictive interval at "
                                  "interval_level (split-conformal, fitted at training time on "
-                                 "runs held out from every member); null for uncalibrated models",
+                                 "runs held out from every member); null for uncalibrated "
+                                 "models; reported, not part of the verdict",
             "top_level": "errors: the worst vehicle's; coverage: over all cases; passed: every "
                          "vehicle passed",
         },

@@ -29,6 +29,12 @@ def _how_many(n_per_vehicle: int, vehicles) -> str:
     return f"{n} spot checks ({n_per_vehicle} per vehicle)"
 
 
+def _cases(fraction: float, n: int) -> str:
+    """``15 of 16 cases`` for a coverage (a fraction of n cases)."""
+    k = int(round(fraction * n))
+    return f"{k} of {n} case{'' if n == 1 else 's'}"
+
+
 def _value(name: str, v: float) -> str:
     if "log10" in name:
         return f"{v:.3f} decades"
@@ -72,13 +78,18 @@ def _cmd_validate(args) -> int:
         for name, c in r["checks"].items():
             print(f"  {name:26s} {_value(name, r[name]):>14s}  (tolerance {c['rule']} "
                   f"{_value(name, c['tolerance'])})  {'ok' if c['passed'] else 'FAIL'}")
+        # coverage: information, not a check, unless --coverage-min asks for one (above)
+        n = r["spot_checks"]
+        members = (f"members' min–max: {_cases(r['coverage'], n)} at the critical section, "
+                   f"{_pct(r['coverage_all_sections'])} over all sections")
         if r.get("interval_coverage") is not None:
-            print(f"  calibrated {100 * r['interval_level']:g} % interval covers the solver in "
-                  f"{_pct(r['interval_coverage'])} of the cases at the critical section, "
-                  f"{_pct(r['interval_coverage_all_sections'])} over all sections (members' "
-                  f"min–max: {_pct(r['coverage'])})")
+            print(f"  coverage (reported, not part of the verdict): the calibrated "
+                  f"{100 * r['interval_level']:g} % interval holds the solver in "
+                  f"{_cases(r['interval_coverage'], n)} at the critical section, "
+                  f"{_pct(r['interval_coverage_all_sections'])} over all sections; {members}")
         else:
-            print("  calibrated interval: unavailable (model trained without calibration)")
+            print(f"  coverage (reported, not part of the verdict): calibrated interval "
+                  f"unavailable (model trained without calibration); {members}")
         if r.get("student"):
             print(f"  student network (frog life's central value): stress error p95 "
                   f"{_pct(r['student']['stress_rel_error_p95'])}, max "
@@ -138,7 +149,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--life-max", type=float, default=d.life_log10_error_max, metavar="DECADES",
                    help=f"maximum life error, decades (default {d.life_log10_error_max:g})")
     g.add_argument("--coverage-min", type=float, default=d.coverage_min, metavar="FRAC",
-                   help=f"minimum ensemble coverage (default {d.coverage_min:g}: not required)")
+                   help=f"minimum coverage of the ensemble members' min–max at the critical "
+                        f"section, a check of the verdict when above 0 (default "
+                        f"{d.coverage_min:g}: reported, not required)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_validate)
     return p

@@ -160,10 +160,13 @@ def compare(model, dataset, *, labels: Sequence[str] | None = None,
         "stress_rel_error_p95": (summary["stress_rel_error_p95"], tol.stress_rel_error_p95, "<="),
         "stress_rel_error_max": (summary["stress_rel_error_max"], tol.stress_rel_error_max, "<="),
         "life_log10_error_max": (summary["life_log10_error_max"], tol.life_log10_error_max, "<="),
-        "coverage": (summary["coverage"], tol.coverage_min, ">="),
         # cases (a count): another critical section and off there by > stress_rel_error_p95
         "critical_location_failures": (summary["critical_location_failures"], 0, "<="),
     }
+    if tol.coverage_min > 0:
+        # the members' coverage is a criterion only where one is asked for (--coverage-min):
+        # by default it is reported, not required (a check against 0 could never fail)
+        checks["coverage"] = (summary["coverage"], tol.coverage_min, ">=")
     # one key per number: a check's value is the vehicle's key of the same name
     verdict = {k: {"tolerance": t, "rule": r,
                    "passed": bool(v <= t if r == "<=" else v >= t)} for k, (v, t, r) in checks.items()}

@@ -40,7 +40,10 @@ class Tolerances(Params):
       10^0.25 = 1.8.  The 99 % and 99.99 % P–S–N curves lie (472.01 − 441.75)/48.08 =
       0.63 decades apart: a surrogate passing this cannot move an answer by as much as
       half of that spread.
-    * ``coverage_min = 0`` — coverage is reported, not required (see the module notes).
+    * ``coverage_min = 0`` — coverage is reported, not required (see the module notes of
+      :mod:`reliability.validate`): at 0 it is no check at all (not in ``checks``, printed
+      as information); a value above 0 makes the members' min–max coverage at the critical
+      section a criterion of the verdict (``checks["coverage"]``, rule ``>=``).
     """
 
     section_name = "tolerances"

@@ -15,6 +15,7 @@ machinery as ``frog generate``).  The references:
 """
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -248,3 +249,42 @@ def test_cli_shipped_surrogate_passes_and_a_shifted_copy_fails(runs, capsys, tmp
     rc, cap = _cli(["--vehicle", "freight", "--model", str(tmp_path), "--spot-checks", str(N_SPOT),
                     "--seed", str(SEED), "--out", str(out)], capsys)
     assert rc == 1 and "FAILED" in cap.out
+
+
+# ------------------------------------------------------------- walkthrough s12 --
+def test_coverage_is_a_check_only_when_one_is_asked_for(runs):
+    """By default (coverage_min = 0) the members' coverage is reported, not checked: a
+    check against 0 could never fail, and it printed as one ("tolerance >= 0.00 % ok").
+    With --coverage-min above 0 it is a check of the verdict and can fail it."""
+    _, cases, ds = runs
+    shifted = Lookup(ds, factor=1.05)  # its members' min–max never holds the solver
+    loose = Tolerances(stress_rel_error_p95=0.06, stress_rel_error_max=0.06, life_log10_error_max=1.0)
+    res = compare(shifted, ds, tolerances=loose)
+    assert res["coverage"] == 0.0  # still reported
+    assert "coverage" not in res["checks"] and res["passed"]
+    assert set(res["checks"]) == {"stress_rel_error_p95", "stress_rel_error_max",
+                                  "life_log10_error_max", "critical_location_failures"}
+    asked = compare(shifted, ds, tolerances=loose.replace(coverage_min=0.5))
+    assert asked["checks"]["coverage"] == {"tolerance": 0.5, "rule": ">=", "passed": False}
+    assert not asked["passed"]
+    assert compare(Lookup(ds), ds, tolerances=loose.replace(coverage_min=0.5))["checks"]["coverage"]["passed"]
+
+
+@pytest.mark.skipif(not (SHIPPED / "model.json").is_file(),
+                    reason="the shipped freight surrogate (surrogate/models/freight) is not built yet")
+def test_cli_prints_coverage_as_information_not_as_a_check(runs, capsys):
+    out, _, _ = runs
+    argv = ["--vehicle", "freight", "--spot-checks", str(N_SPOT), "--seed", str(SEED), "--out", str(out)]
+    rc, cap = _cli(argv, capsys)
+    assert rc == 0
+    lines = cap.out.splitlines()
+    check_line = re.compile(r"^  coverage +[\d.]+ % +\(tolerance ")
+    assert not any(check_line.match(line) for line in lines), cap.out  # no check line
+    assert "tolerance >= 0.00 %" not in cap.out
+    [info] = [line for line in lines if line.startswith("  coverage (reported, not part of the verdict): ")]
+    assert re.search(rf"the calibrated 90 % interval holds the solver in \d of {N_SPOT} cases at the "
+                     rf"critical section, [\d.]+ % over all sections; members' min–max: \d of "
+                     rf"{N_SPOT} cases at the critical section", info), info
+    rc, cap = _cli([*argv, "--coverage-min", "0.99"], capsys)
+    [check] = [line for line in cap.out.splitlines() if check_line.match(line)]
+    assert "(tolerance >= 99.00 %)" in check and check.endswith(("ok", "FAIL"))

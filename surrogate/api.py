@@ -16,12 +16,15 @@ __all__ = ["predict_stress", "PREDICT_COLUMNS"]
 
 #: Columns after the case number and the 7 inputs, as in ``frog predict --json``:
 #: ``_low``/``_high`` the calibrated predictive interval (NaN for an uncalibrated model),
-#: ``_members_min``/``_members_max`` the ensemble members' min–max.
+#: ``_members_min``/``_members_max`` the ensemble members' min–max; ``no_damaging_cycle``
+#: marks a section no cycle of which reaches the omission level, where
+#: ``equivalent_stress_mpa`` is its floor (no damage, not a stress:
+#: :func:`surrogate.prediction.no_damaging_cycle`).
 PREDICT_COLUMNS = ("section_m", "peak_stress_mpa", "peak_stress_low_mpa", "peak_stress_high_mpa",
                    "peak_stress_members_min_mpa", "peak_stress_members_max_mpa",
                    "equivalent_stress_mpa", "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
                    "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
-                   "out_of_training_range")
+                   "no_damaging_cycle", "out_of_training_range")
 
 _MODELS: dict = {}
 
@@ -127,5 +130,9 @@ def predict_stress(vehicle="passenger", *, model_dir: str | Path | None = None,
                                           else np.asarray(arr, dtype=np.float64).ravel())
         cols[f"{base}_members_min_mpa"] = np.asarray(d["members_low"], dtype=np.float64).ravel()
         cols[f"{base}_members_max_mpa"] = np.asarray(d["members_high"], dtype=np.float64).ravel()
+    from .prediction import no_damaging_cycle
+
+    cols["no_damaging_cycle"] = no_damaging_cycle(
+        model.target_settings, cols["peak_stress_mpa"], cols["equivalent_stress_mpa"])
     cols["out_of_training_range"] = np.repeat(outside, m)
     return pd.DataFrame(cols)

@@ -240,12 +240,18 @@ def _cmd_predict(args) -> int:
     n = len(out["sections_m"])
     lows = out["peak_stress_low_mpa"] or [None] * n
     highs = out["peak_stress_high_mpa"] or [None] * n
-    for x, p, lo, hi, mlo, mhi, e in zip(out["sections_m"], out["peak_stress_mpa"], lows, highs,
-                                         out["peak_stress_members_min_mpa"],
-                                         out["peak_stress_members_max_mpa"],
-                                         out["equivalent_stress_mpa"]):
+    for x, p, lo, hi, mlo, mhi, e, none in zip(out["sections_m"], out["peak_stress_mpa"], lows,
+                                               highs, out["peak_stress_members_min_mpa"],
+                                               out["peak_stress_members_max_mpa"],
+                                               out["equivalent_stress_mpa"],
+                                               out["no_damaging_cycle"]):
         civ = f"[{lo:8.2f}, {hi:8.2f}]" if lo is not None else ""
-        print(f"  {x:5.2f}  {p:9.2f}  {civ:>20s}  [{mlo:8.2f}, {mhi:8.2f}]   {e:9.2f}")
+        seq = "—" if none else f"{e:.2f}"  # the floor: no damage, not a stress
+        print(f"  {x:5.2f}  {p:9.2f}  {civ:>20s}  [{mlo:8.2f}, {mhi:8.2f}]   {seq:>9s}")
+    omit = out["targets"]["omission_level_mpa"]
+    print(f"  S_eq: damage-equivalent stress, the one cycle per passage that does the section's "
+          f"rainflow damage (frog life --cycles rainflow), so above the peak where several "
+          f"axles load it; —: no cycle reaches the omission level ({omit:g} MPa), no damage")
     if table_path is not None:
         print(f"  table: {table_path}")
     return 0

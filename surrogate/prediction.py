@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import warnings
 
-__all__ = ["PREDICT_FORMAT", "STRESS_COLUMNS", "stress_table", "predict_summary"]
+__all__ = ["PREDICT_FORMAT", "STRESS_COLUMNS", "stress_table", "predict_summary",
+           "no_damaging_cycle"]
 
 
 #: ``format`` of the JSON of ``frog predict`` (layout in docs/output_formats.md, "JSON layouts").
@@ -22,7 +23,7 @@ STRESS_COLUMNS = ("vehicle", "section_m", "peak_stress_mpa", "peak_stress_low_mp
                   "peak_stress_members_max_mpa", "peak_stress_std_mpa", "equivalent_stress_mpa",
                   "equivalent_stress_low_mpa", "equivalent_stress_high_mpa",
                   "equivalent_stress_members_min_mpa", "equivalent_stress_members_max_mpa",
-                  "is_critical_section")
+                  "no_damaging_cycle", "is_critical_section")
 
 
 def stress_table(summary: dict):
@@ -38,6 +39,20 @@ def stress_table(summary: dict):
     return df[list(STRESS_COLUMNS)]
 
 
+def no_damaging_cycle(targets, peak_mpa, equivalent_mpa):
+    """Where no cycle of a section reaches the omission level (bool array, the shape of
+    ``peak_mpa``): the predicted S_eq at or below its floor (``targets`` a
+    :class:`surrogate.targets.TargetSettings`; what the life engine reads as no damage),
+    or, with ``amplitude = "peak"`` (a cycle's stress is its peak, at most the section's),
+    the predicted peak stress below the omission level."""
+    import numpy as np
+
+    none = np.asarray(equivalent_mpa, dtype=np.float64) <= targets.equivalent_floor_mpa
+    if targets.amplitude == "peak":
+        none |= np.asarray(peak_mpa, dtype=np.float64) < targets.omission_level_mpa
+    return none
+
+
 def predict_summary(model, case, *, extrapolate: bool = False) -> dict:
     """The answer of ``frog predict`` for one :class:`highfidelity.vehicle.case.Case`.
 
@@ -50,6 +65,17 @@ def predict_summary(model, case, *, extrapolate: bool = False) -> dict:
     ``interval_level`` (split-conformal, :mod:`surrogate.conformal`; None for a model
     trained without calibration), ``*_members_min_mpa`` / ``*_members_max_mpa`` the
     ensemble members' min–max, ``*_std_mpa`` the members' standard deviation.
+
+    ``equivalent_stress_mpa`` is the network's damage-equivalent stress S_eq: the stress of
+    the one cycle per passage that does the damage of the section's rainflow cycles
+    (:mod:`surrogate.targets`; ``frog life --cycles rainflow``), so it exceeds the peak
+    where several axles load the section.  Where no cycle reaches the omission level it
+    was trained on its floor (``targets.equivalent_floor_mpa``, the omission level), which
+    stands for *no damage*, not for a stress.  ``no_damaging_cycle`` marks those sections:
+    the predicted S_eq is at or below the floor (what the life engine reads as no damage),
+    or — with ``amplitude = "peak"``, where a cycle's stress is at most the section's peak —
+    the predicted peak stress is below the omission level, so no cycle can reach it and the
+    network's value near the floor there (±1 MPa) is its error about the floor.
     """
     import numpy as np
 
@@ -75,6 +101,8 @@ def predict_summary(model, case, *, extrapolate: bool = False) -> dict:
         out[f"{base}_std_mpa"] = r(d["std"])
     peak = iv["peak_stress_mpa"]["mean"][0]
     crit = int(np.argmax(peak))
+    out["no_damaging_cycle"] = no_damaging_cycle(
+        model.target_settings, peak, iv["equivalent_stress_mpa"]["mean"][0]).tolist()
     level = iv["level"]
     out.update({
         "interval_level": level,

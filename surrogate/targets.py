@@ -20,7 +20,10 @@ network cannot learn −inf, so the target is **floored at the omission level** 
 the metadata as ``equivalent_floor_mpa``).  The floor is continuous with the data (S_eq of
 any damaging spectrum is ≥ its largest cycle ≥ the omission level) and does a negligible
 damage: one cycle at 10 MPa on the 99 % curve lives 10^9.6 cycles.  A consumer that wants
-exact zero damage treats ``S_eq ≤ equivalent_floor_mpa`` as no damage.
+exact zero damage treats ``S_eq ≤ equivalent_floor_mpa`` as no damage; ``frog predict``
+marks such sections (``no_damaging_cycle``, :func:`surrogate.prediction.no_damaging_cycle`:
+also where the predicted peak is below the omission level, amplitude "peak") and shows
+their S_eq as —, since the network's answer there scatters about the floor.
 
 The default life parameters repeat DESIGN §5 (the surrogate may not import
 :mod:`reliability`): b = 48.08 MPa, σ_b = 1180 MPa, σ_t = E α ΔT = 210 GPa · 11.5e-6/°C ·

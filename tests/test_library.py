@@ -163,6 +163,8 @@ def test_predict_stress_sweeps_and_matches_frog_predict(capsys):
                                atol=5e-4)
     np.testing.assert_allclose(one.equivalent_stress_high_mpa, out["equivalent_stress_high_mpa"], atol=5e-4)
     assert (one.speed_kmh == 130).all() and not one.out_of_training_range.any()
+    # the sections no cycle of which reaches the omission level, as frog predict marks them
+    assert one.no_damaging_cycle.tolist() == out["no_damaging_cycle"] and one.no_damaging_cycle.any()
     with pytest.raises(ParameterError, match=r"speed_kmh.*range"):
         surrogate.predict_stress("freight", speed_kmh=[100, -5])
     with pytest.raises(ParameterError, match="same length"):

@@ -197,3 +197,74 @@ def test_predict_stress_api_has_the_same_rule():
     df = surrogate.predict_stress("freight", speed_kmh=[100, 40], extrapolate=True)
     assert np.isfinite(df["peak_stress_mpa"]).all()
     assert df.groupby("case")["out_of_training_range"].first().tolist() == [False, True]
+
+
+# ------------------------------------------------------------- walkthrough s12 --
+class _StubModel:
+    """What :func:`surrogate.prediction.predict_summary` asks of a model, with set answers:
+    four sections, their peaks and S_eq (the floor is the omission level, 10 MPa)."""
+
+    def __init__(self, peak, seq, amplitude="peak"):
+        from surrogate.targets import TargetSettings
+
+        self.sections_m = np.array([0.0, 0.5, 1.0, 1.5])
+        self.target_settings = TargetSettings(amplitude=amplitude)
+        self.calibration = None
+        self.n_members = 2
+        self._y = {"peak_stress_mpa": np.array([peak], float),
+                   "equivalent_stress_mpa": np.array([seq], float)}
+
+    def check_inside_box(self, x, *, extrapolate=False, hint=""):
+        return []
+
+    def count_out_of_range(self, x):
+        return 0
+
+    def predict_interval(self, x, *, warn=True):
+        out = {t: {"mean": y, "low": None, "high": None, "members_low": y, "members_high": y,
+                   "std": 0 * y} for t, y in self._y.items()}
+        return {**out, "level": None}
+
+
+def test_predict_marks_the_sections_no_cycle_of_which_reaches_the_omission_level():
+    """S_eq is floored at the omission level where no cycle reaches it: that floor means
+    no damage, not a stress.  Such a section is marked (``no_damaging_cycle``) where the
+    network's S_eq is at or below the floor, and — with amplitude "peak", where no cycle
+    exceeds the section's peak — where the peak is below the omission level (the network
+    answers 10 ± 1 MPa about the floor there: S_eq 10.4 MPa over a 7.8 MPa peak)."""
+    from highfidelity.vehicle.case import Case
+    from surrogate.prediction import STRESS_COLUMNS, predict_summary, stress_table
+
+    case = Case.nominal("freight")
+    peak, seq = [0.09, 7.8, 9.5, 59.1], [10.0, 10.4, 10.0, 83.6]
+    out = predict_summary(_StubModel(peak, seq), case)
+    assert out["no_damaging_cycle"] == [True, True, True, False]
+    assert out["equivalent_stress_mpa"] == seq  # the network's values stay as they are
+    # amplitude "range": a cycle's range may exceed the section's peak, so only the floor says it
+    out = predict_summary(_StubModel(peak, seq, amplitude="range"), case)
+    assert out["no_damaging_cycle"] == [True, False, True, False]
+    table = stress_table(out)
+    assert list(table.columns) == list(STRESS_COLUMNS)
+    assert table.no_damaging_cycle.tolist() == [True, False, True, False]
+
+
+def test_predict_shows_no_equivalent_stress_where_nothing_reaches_the_omission_level(capsys):
+    """The shipped C70 at its nominal inputs: at the point-rail tip (peak 0.08 MPa) the
+    S_eq column showed 10.00 MPa, the floor; it shows — and says what that means."""
+    from reliability.cli import main
+
+    capsys.readouterr()
+    assert main(["predict", "--vehicle", "freight", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    omit = doc["targets"]["omission_level_mpa"]
+    assert main(["predict", "--vehicle", "freight"]) == 0
+    text = capsys.readouterr().out
+    rows = [line.split() for line in text.splitlines() if line[:2] == "  " and line.split()[0][:1].isdigit()]
+    assert len(rows) == len(doc["sections_m"])
+    for row, p, e, none in zip(rows, doc["peak_stress_mpa"], doc["equivalent_stress_mpa"],
+                               doc["no_damaging_cycle"]):
+        assert none == (p < omit or e <= omit)
+        assert row[-1] == ("—" if none else f"{e:.2f}")
+    assert doc["no_damaging_cycle"][0] and doc["peak_stress_mpa"][0] < 1.0
+    assert not all(doc["no_damaging_cycle"])
+    assert f"—: no cycle reaches the omission level ({omit:g} MPa), no damage" in text

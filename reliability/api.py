@@ -27,7 +27,8 @@ def fatigue_life(vehicle: str = "mix", *, samples: int = 200_000,
         ``passenger``, ``c70`` … as the traffic names it)
     samples : Monte Carlo samples per vehicle (1e3 … 1e9)
     traffic : vehicles per day of any number of vehicle types, e.g.
-        ``"crh2=640,c70=750,c70-empty=750"`` (presets, aliases or vehicle TOML files), or a
+        ``"crh2=640,c70=750,c70-empty=750"`` (presets, aliases or vehicle TOML files), the
+        same as a mapping ``{"crh2": 640, "c70": 750}``, or a
         :class:`reliability.sn.TrafficMix`; default ``"passenger=640,freight=1500"``
     target_years : also compute P(life < target) per section with its Clopper–Pearson
         interval

@@ -58,6 +58,8 @@ __all__ = ["DEFAULT_TRAFFIC", "default_model_dir", "life_query", "load_models",
 LIFE_FORMAT = "frog-fatigue/life/2"  # 2: a probability never observed is null + its upper bound
 
 DEFAULT_TRAFFIC = "passenger=640,freight=1500"
+#: The samples per vehicle a life query takes (``--samples``, ``samples=``).
+SAMPLES_RANGE = (1000, 1e9)
 #: Samples per vehicle of ``frog life`` by default.
 DEFAULT_SAMPLES = 200_000
 #: Samples of the surrogate-uncertainty intervals (per member for the min–max).
@@ -218,7 +220,7 @@ def life_query(
     """
     t0 = time.perf_counter()
     st = settings or LifeSettings()
-    n = int(check_number("--samples", samples, 1000, 1e9, integer=True))
+    n = int(check_number("samples", samples, *SAMPLES_RANGE, integer=True))
     seed = int(check_number("--seed", seed, 0, 2**63 - 1, integer=True))
     tm = traffic if isinstance(traffic, TrafficMix) else TrafficMix.parse(traffic or DEFAULT_TRAFFIC)
     vehicles = select_vehicles(vehicle, tm)

@@ -391,26 +391,39 @@ class TrafficMix:
         return cls(names, tuple(per_day[n] for n in names), t, d)
 
     @classmethod
-    def parse(cls, text: str) -> "TrafficMix":
-        """From ``"crh2=640,c70=750,c70-empty=750"`` (vehicles per day): each entry a preset,
+    def parse(cls, text) -> "TrafficMix":
+        """From ``"crh2=640,c70=750,c70-empty=750"`` (vehicles per day), or the same as a
+        mapping ``{"crh2": 640, "c70": 750}`` (the Python API's form): each entry a preset,
         an alias (``passenger=640``) or a vehicle TOML file (``my/wagon.toml=300``, labelled
         by the file's ``name``)."""
+        from collections.abc import Mapping
+
         from highfidelity.vehicle.presets import given_label, resolve_vehicle
 
+        if isinstance(text, Mapping):
+            entries = [(str(k).strip(), v, f"{k}={v}") for k, v in text.items()]
+        else:
+            entries = []
+            for part in str(text).split(","):
+                if not part.strip():
+                    continue
+                key, sep, value = part.rpartition("=")
+                if not sep or not key.strip():
+                    raise ParameterError(f"traffic: expected NAME=VEHICLES_PER_DAY, got {part.strip()!r}")
+                entries.append((key.strip(), value.strip(), part.strip()))
         out: dict[str, float] = {}
         defs: dict[str, object] = {}
-        for part in str(text).split(","):
-            if not part.strip():
-                continue
-            key, sep, value = part.rpartition("=")
-            key = key.strip()
-            if not sep or not key:
-                raise ParameterError(f"traffic: expected NAME=VEHICLES_PER_DAY, got {part.strip()!r}")
-            v = resolve_vehicle(key)  # unknown name → one line with a hint
+        for key, value, _ in entries:
+            try:
+                v = resolve_vehicle(key)  # unknown name → one line with a hint
+            except ParameterError as exc:  # named as the traffic's entry, not "vehicle"
+                msg = str(exc)
+                raise ParameterError("traffic: " + (msg[len("vehicle: "):]
+                                                    if msg.startswith("vehicle: ") else msg)) from None
             label = given_label(key) or v.name
             if label in out:
                 raise ParameterError(f"traffic: {label} given twice")
-            out[label] = check_number(f"traffic.{label}", value.strip(), 0.0)
+            out[label] = check_number(f"traffic.{label}", value, 0.0)
             defs[label] = v
         if not out:
             raise ParameterError("traffic: empty traffic mix")

@@ -259,13 +259,16 @@ def check_settings(*, initial: int = 64, batch: int = 32, budget: int = 256, see
                    spread: float = 1.5, ensemble: int = 4, trials: int = 12,
                    final_ensemble: int = 5, interval_level: float = DEFAULT_LEVEL,
                    cycle_floor_mpa: float = 1.0, where: str = "adaptive") -> dict[str, Any]:
-    """The adaptive design's settings checked (one line naming ``where.KEY`` and the
-    allowed range) and normalised (ints, floats): what :func:`adaptive_design` runs with,
+    """The adaptive design's settings checked (one line naming ``where.KEY`` — or, with
+    ``where="--"``, the command line's ``--key`` — and the allowed range) and normalised (ints, floats): what :func:`adaptive_design` runs with,
     and what a study checks its ``[design.rounds]`` table with before anything runs."""
     from .pipeline import MIN_TRAIN_CASES
 
+    def name(key):  # where="--": the command line's flags (--check-initial)
+        return f"--{key.replace('_', '-')}" if where == "--" else f"{where}.{key}"
+
     def num(key, v, lo, hi, integer=True):
-        out = check_number(f"{where}.{key}", v, lo, hi, integer=integer)
+        out = check_number(name(key), v, lo, hi, integer=integer)
         return int(out) if integer else float(out)
 
     out = {"initial": num("initial", initial, MIN_TRAIN_CASES, 100_000),
@@ -283,12 +286,12 @@ def check_settings(*, initial: int = 64, batch: int = 32, budget: int = 256, see
     level = out["interval_level"]
     need = next(n for n in range(1, 10_000) if np.ceil((n + 1) * level) <= n)
     if out["check_initial"] < need:
-        raise ParameterError(f"{where}.check_initial: {out['check_initial']} check runs cannot "
+        raise ParameterError(f"{name('check_initial')}: {out['check_initial']} check runs cannot "
                              f"calibrate a {100 * level:g} % interval; need at least {need}")
     first = out["initial"] + 1 + out["check_initial"]
     out["budget"] = num("budget", budget, first, 10_000_000)
     if out["candidates"] < out["batch"]:
-        raise ParameterError(f"{where}.candidates: {out['candidates']} candidates cannot give a "
+        raise ParameterError(f"{name('candidates')}: {out['candidates']} candidates cannot give a "
                              f"batch of {out['batch']}; need at least as many as the batch")
     return out
 

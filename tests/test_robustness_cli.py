@@ -603,3 +603,24 @@ def test_a_file_system_error_is_one_line_exit_1(capsys, tmp_path, monkeypatch):
     rc, err = run(["report", "--samples", "1000", "--out", str(tmp_path)], capsys)
     assert rc == 1 and "Traceback" not in err and err.strip().count("\n") == 0, err
     assert "report.html: Permission denied" in err
+
+
+def test_an_input_set_twice_is_refused(capsys):
+    """``--set speed_kmh=130 --set speed_kmh=140`` would keep the last value silently."""
+    for cmd in ("simulate", "predict"):
+        rc, err = run([cmd, "--set", "speed_kmh=130", "--set", "speed_kmh=140"], capsys)
+        assert_one_line_error(rc, err, "--set: speed_kmh given twice")
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--initial", "4"], "--initial: 4 is out of range [8, 100000]"),
+    (["--check-initial", "2"], "--check-initial: 2 check runs cannot calibrate"),
+    (["--batch", "64", "--candidates", "10"], "--candidates: 10 candidates cannot give"),
+])
+def test_adapt_names_its_options(argv, fragment, capsys, tmp_path):
+    """``frog adapt``'s settings are refused under the options' names (the library's
+    ``adaptive.KEY`` is for a Python caller), before anything is written."""
+    out = tmp_path / "a"
+    rc, err = run(["adapt", "--vehicle", "freight", "--out", str(out), *argv], capsys)
+    assert_one_line_error(rc, err, fragment)
+    assert not out.exists()

@@ -439,6 +439,8 @@ def parse_sets(items: list[str] | None, *, option: str = "--set") -> dict[str, f
             raise ParameterError(f"{option}: unknown input {name.strip()!r}"
                                  f"{did_you_mean(name.strip(), INPUT_NAMES)}; known inputs: "
                                  + ", ".join(INPUT_NAMES))
+        if name.strip() in out:  # the last would win silently: refused instead
+            raise ParameterError(f"{option}: {name.strip()} given twice")
         try:
             out[name.strip()] = float(value)
         except ValueError:

@@ -47,6 +47,12 @@ def test_traffic_of_three_vehicle_types():
         with pytest.raises(ParameterError) as exc:
             TrafficMix.parse(bad)
         assert fragment in str(exc.value) and "\n" not in str(exc.value)
+    # the Python form: a mapping is the same traffic; an unknown entry is the traffic's
+    assert TrafficMix.parse({"crh2": 640, "c70": 750, "c70-empty": 750}) == tm
+    with pytest.raises(ParameterError, match=r"^traffic: unknown vehicle 'c7O' \(did you mean 'c70'"):
+        TrafficMix.parse({"crh2": 640, "c7O": 1})
+    with pytest.raises(ParameterError, match=r"^traffic: unknown vehicle 'c7O'"):
+        TrafficMix.parse("crh2=640,c7O=1")
 
 
 def test_mix_of_three_vehicles_is_the_damage_sum():

@@ -1,11 +1,17 @@
 """The study manifest ``DIR/study.json``: one per study directory.
 
 It records every input's digest (the study file, the turnout with its point-rail file,
-every vehicle), the solver version and digest, the package versions, every command that
-ran the study, and per stage its key, inputs and output (``path`` relative to the study
-directory where it lies inside, ``digest``, ``reused`` when an existing artifact was
-recognised instead of computed), when it finished and how long it took.  It is rewritten
-atomically after every stage, so it never claims a stage whose output is not complete;
+every vehicle), the solver version and digest and the package versions of the run that
+made the stages (the last that ran a solver stage, or any stage for the packages: a later
+solver of the same numbers, :mod:`highfidelity.lineage`, finds them done and does not
+replace the record), every command that recorded something, and per stage its key,
+inputs and output (``path`` relative to the study directory where it lies inside,
+``digest``, ``reused`` when an existing artifact was recognised instead of computed) with
+how it was made (``action``: ``ran``, ``reused``, or ``skipped`` for an own output found
+without a record), when it finished and how long it took.  A run that finds a stage's
+output again keeps its record; a run with nothing to do leaves the file byte for byte as
+it was.  It is rewritten atomically after every stage that changes it, so it never claims
+a stage whose output is not complete;
 the outputs themselves carry their own ``stage.json`` (:mod:`.artifacts`), so a lost
 manifest loses nothing but the command history.
 """

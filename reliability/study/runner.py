@@ -6,7 +6,9 @@ see whether the solver is needed, connect to the scheduler (or start one local c
 for the whole run) before the first write, then per stage in order
 (:func:`.stages.build_stages`): its inputs → its key → a finished output for that key
 (skipped, or reused from the search directories) or run it.  The manifest is rewritten
-after every stage.  Interrupted anywhere (Ctrl-C, ``kill -9``), the same command
+after every stage once the run records something new (a stage run, or found for another
+key, another output, other study inputs); a run with nothing to do writes nothing, not even
+its command.  Interrupted anywhere (Ctrl-C, ``kill -9``), the same command
 continues: finished stages are found again by their keys, generate resumes from its
 parts, the validation from its finished spot checks, and an atomic stage that had not
 finished starts again.
@@ -32,6 +34,8 @@ __all__ = ["run_study", "RUN_FORMAT"]
 
 RUN_FORMAT = "frog-fatigue/study-run/1"
 _SOLVER_STAGES = ("generate", "adaptive", "validate")
+#: What the manifest records of the run that made the stages: the solver, the packages.
+_RUN_RECORD = ("solver_version", "solver_source_sha256", "versions")
 
 
 @contextlib.contextmanager
@@ -111,7 +115,9 @@ def run_study(study: str | Path, out: str | Path | None = None, *, scheduler: st
             ctx.comparison = lambda: compare_studies(cfg.report.compare_with, directory,
                                                      outputs_b=ctx.outputs)
         manifest = new_manifest(cfg, ctx, old)
-        manifest["commands"].append({"utc": utc_now(), "command": command})
+        now = {k: manifest[k] for k in _RUN_RECORD}  # this process's solver and packages
+        manifest.update(_made_by(old, now))
+        written = False
         for st in build_stages(cfg):
             inputs = st.inputs(ctx)
             if inputs is None:  # pragma: no cover - every upstream stage ran before
@@ -127,16 +133,70 @@ def run_study(study: str | Path, out: str | Path | None = None, *, scheduler: st
                 action, output = "ran", st.run(ctx, key, inputs)
             wall = round(time.perf_counter() - t1, 3)
             ctx.outputs[st.id] = output
-            prev = manifest["stages"].get(st.id, {})
-            manifest["stages"][st.id] = {
-                "key": key, "action": action, "output": output, "inputs": inputs,
-                "completed_utc": (prev.get("completed_utc") if action != "ran" and prev.get("key") == key
-                                  else utc_now()),
-                "wall_s": wall if action == "ran" else prev.get("wall_s") if prev.get("key") == key else None,
-            }
-            write_manifest(directory, manifest)
+            if action == "ran":  # this process's packages (and solver) made an output
+                manifest["versions"] = now["versions"]
+                if st.kind in _SOLVER_STAGES:
+                    manifest.update(now)
+            manifest["stages"][st.id] = _record(manifest["stages"].get(st.id) or {}, key, action,
+                                                output, inputs, wall)
+            if written or _differs(manifest, old):
+                if not written:
+                    manifest["commands"].append({"utc": utc_now(), "command": command})
+                    written = True
+                write_manifest(directory, manifest)
             stages[st.id] = {"state_before": before.get(st.id), "action": action, "wall_s": wall}
     return _summary(ctx, stages, time.perf_counter() - t0)
+
+
+def _made_by(old: dict | None, now: dict[str, Any]) -> dict[str, Any]:
+    """The solver and packages the manifest records before a stage runs: those of the
+    earlier run that made the stages (``old``'s), where its solver gives this one's numbers
+    (the lineage: its stages are done, and it is the solver that computed them), else
+    this process's."""
+    from highfidelity.lineage import same_numbers
+
+    if (old is None or old.get("solver_version") != now["solver_version"]
+            or not same_numbers(old.get("solver_source_sha256"), now["solver_source_sha256"])):
+        return now
+    return {k: old.get(k, now[k]) for k in _RUN_RECORD}
+
+
+def _record(prev: dict, key: str, action: str, output: dict, inputs: dict, wall: float) -> dict:
+    """A stage's manifest record: how its output was made (``ran``: by the study, when and
+    in how long; ``reused``: an existing artifact recognised).  An output found again for
+    the key it is recorded with keeps its record — a run that only finds it changes
+    nothing — and an own output whose record says it ran stays ``ran`` (``skipped``: an
+    own output found without such a record, e.g. after a lost manifest)."""
+    from .manifest import utc_now
+
+    if action == "ran":
+        return {"key": key, "action": action, "output": output, "inputs": inputs,
+                "completed_utc": utc_now(), "wall_s": wall}
+    if prev.get("key") != key:
+        return {"key": key, "action": action, "output": output, "inputs": inputs,
+                "completed_utc": utc_now(), "wall_s": None}
+    if _canonical(prev.get("output")) == _canonical(output):
+        return prev
+    if action == "skipped" and prev.get("action") == "ran":
+        action = "ran"
+    return {"key": key, "action": action, "output": output, "inputs": inputs,
+            "completed_utc": prev.get("completed_utc"), "wall_s": prev.get("wall_s")}
+
+
+def _canonical(obj: Any) -> str:
+    import json
+
+    return json.dumps(obj, sort_keys=True, allow_nan=False)
+
+
+def _differs(manifest: dict, old: dict | None) -> bool:
+    """Whether ``manifest`` records anything ``old`` (the manifest on disk) does not: its
+    command history and write time aside."""
+    if old is None:
+        return True
+    skip = ("commands", "updated_utc")
+    return (_canonical({k: v for k, v in manifest.items() if k not in skip})
+            != _canonical({k: v for k, v in old.items() if k not in skip}))
 
 
 def _summary(ctx: Context, stages: dict[str, Any], wall_s: float) -> dict[str, Any]:

@@ -128,3 +128,37 @@ def test_the_other_example_studies_are_run_and_reuse_what_applies_to_them():
         assert elastic["vehicles"][v]["design"]["reused"]
         for stage in ("generate", "train-surrogate"):
             assert elastic["vehicles"][v][stage]["state"] == "done" and not elastic["vehicles"][v][stage]["reused"]
+
+
+def _example_checkout(tmp_path: Path) -> Path:
+    """A copy of what the example studies read: ``examples/studies/``, ``datasets/`` and
+    ``surrogate/models/`` at the same relative places (their search paths and
+    ``compare_with`` hold)."""
+    import shutil
+
+    for rel in ("examples/studies", "datasets", "surrogate/models"):
+        shutil.copytree(ROOT / rel, tmp_path / rel, symlinks=True)
+    return tmp_path
+
+
+def _snapshot(d: Path) -> dict[str, tuple[int, int]]:
+    return {str(p.relative_to(d)): (p.stat().st_size, p.stat().st_mtime_ns)
+            for p in sorted(d.rglob("*"))}
+
+
+@pytest.mark.parametrize("name", ["default", "elastic-baseplate", "fleet-empty-return"])
+def test_a_run_with_nothing_to_do_writes_nothing(name, tmp_path):
+    """``frog study run`` on a committed example study (done, its stages made by an earlier
+    solver of the same numbers: the lineage) runs nothing and leaves the directory as it
+    was: ``study.json`` byte for byte (no command appended, no action or solver digest
+    rewritten), no file added or touched; the study is still done."""
+    from reliability.study.runner import run_study
+
+    d = _example_checkout(tmp_path) / "examples" / "studies" / name
+    manifest = (d / "study.json").read_bytes()
+    before = _snapshot(d)
+    res = run_study(d / "study.toml", command="frog study run (test)")
+    assert res["ran"] == [] and set(s["action"] for s in res["stages"].values()) <= {"skipped", "reused"}
+    assert (d / "study.json").read_bytes() == manifest
+    assert _snapshot(d) == before
+    assert study_status(d)["done"]

@@ -144,12 +144,14 @@ def test_a_second_run_does_nothing(first, inprocess_scheduler, capsys):
     d, _a, _res = first
     model = d / "vehicles" / "freight" / "model" / "weights.safetensors"
     before = (model.stat().st_ino, model.stat().st_mtime_ns)
+    manifest = (d / "study.json").read_bytes()
     rc, res = frog_json(["study", "run", str(d / "study.toml"), "--scheduler", inprocess_scheduler, "--json"],
                    capsys)
     assert rc == 0, res
     assert res["ran"] == [] and {s["action"] for s in res["stages"].values()} == {"skipped"}
     assert (model.stat().st_ino, model.stat().st_mtime_ns) == before
-    assert len(json.loads((d / "study.json").read_text())["commands"]) == 2
+    # nothing to do, nothing written: no command recorded, every stage still recorded as ran
+    assert (d / "study.json").read_bytes() == manifest
 
 
 def test_life_study_answers_from_the_studys_models(first, capsys):
@@ -188,9 +190,13 @@ def test_a_changed_turnout_value_reruns_from_generate(first, inprocess_scheduler
                    capsys)
     assert rc == 0, res
     assert sorted(res["ran"]) == [s for s in ALL_STAGES if "/design/" not in s]
-    new = json.loads((d / "study.json").read_text())["stages"]
+    m = json.loads((d / "study.json").read_text())
+    new = m["stages"]
     for sid in ALL_STAGES:
         assert (new[sid]["key"] == old[sid]["key"]) == ("/design/" in sid), sid
+        assert new[sid]["action"] == "ran"
+    assert all(new[sid] == old[sid] for sid in ALL_STAGES if "/design/" in sid)  # as made
+    assert [c["command"] for c in m["commands"]][-1].startswith("frog study run") and len(m["commands"]) == 2
     for v in VEHICLES:
         _every_case_once(d / "vehicles" / v / "train", d / "vehicles" / v / "train_design.parquet")
         run = json.loads((d / "vehicles" / v / "train" / "run.json").read_text())

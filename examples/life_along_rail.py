@@ -11,6 +11,7 @@ life) are left out of the plot.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -57,6 +58,7 @@ def main(argv=None) -> int:
 
     life = reliability.fatigue_life(samples=args.samples, seed=args.seed)
     fig = plot_life(plt, life, args.samples)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # out/life.png in a fresh checkout
     fig.savefig(args.out, dpi=120)
     print(f"figure: {args.out}")
     return 0

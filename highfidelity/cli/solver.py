@@ -40,6 +40,8 @@ def _cmd_track(args) -> int:
     for r in summary["rails"]:
         print(f"  {r['name']:9s} x {r['x_start_m']:7.2f} .. {r['x_end_m']:6.2f} m, "
               f"{r['elements']:4d} elements, {r['output_sections']:4d} output sections")
+    print("  (output sections: the mesh nodes, where frog static gives the stress; a passage, "
+          "frog simulate, records the point rail every 0.05 m)")
     for key, value in summary.items():
         if key not in ("rails", "dofs", "format", "track_stiffness"):
             print(f"  {key}: {value}")

@@ -141,6 +141,9 @@ def _cmd_simulate(args) -> int:
     settings = make(contact_model=args.contact_model)
     out_dir = Path(args.out) if args.out else Path("out") / f"simulate-{_dir_name(args.vehicle, vehicle)}"
     output_directory(out_dir, make=False)  # a bad --out is refused before the passage
+    from .program import KERNEL_MODULES, uncached_kernel_modules
+
+    compiles = bool(uncached_kernel_modules(KERNEL_MODULES["simulate"][0]))
     announce_compilation(args, "simulate")
     t0 = time.perf_counter()
     try:
@@ -164,7 +167,8 @@ def _cmd_simulate(args) -> int:
         return 0
     print(f"{case.vehicle} at {case.speed_kmh:g} km/h over the frog: "
           f"{summary['steps']} steps of {summary['dt_s']:.1e} s, {summary['dofs']} DOF, "
-          f"{summary['wall_s']:.2f} s")
+          f"time loop {summary['wall_s']:.2f} s"
+          + (" (with the kernels' compilation: a first run)" if compiles else ""))
     print(f"  max peak rail-bottom stress {summary['max_peak_stress_mpa']:.1f} MPa at "
           f"x = {summary['critical_section_m']:.2f} m of the point rail")
     start = summary["transfer_start_x_m"]

@@ -137,6 +137,7 @@ def test_kill_9_during_generate_and_during_training_then_rerun(tmp_path, inproce
         assert "freight/train-surrogate" not in _stages(d)
         assert not (d / "vehicles" / "freight" / "model").exists()
         parts2 = _parts(d)
+        made = {k: s for k, s in _stages(d).items() if "/generate/" in k or "/design/" in k}
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -149,7 +150,9 @@ def test_kill_9_during_generate_and_during_training_then_rerun(tmp_path, inproce
     assert res["passed"] and "freight/train-surrogate" in res["ran"]
     assert _parts(d) == parts2  # no case recomputed
     stages = _stages(d)
-    assert {s["action"] for k, s in stages.items() if "/generate/" in k or "/design/" in k} == {"skipped"}
+    # this run found them done; their records stay those of the run that made them
+    assert {res["stages"][k]["action"] for k in made} == {"skipped"}
+    assert {k: stages[k] for k in made} == made
     assert stages["freight/train-surrogate"]["action"] == "ran"
     for split in ("train", "test"):
         df, _ = load_design(d / "vehicles" / "freight" / f"{split}_design.parquet")

@@ -334,14 +334,12 @@ def _add_adapt_args(p: argparse.ArgumentParser) -> None:
 
 def _cmd_adapt(args) -> int:
     # Long: the command's sequence: cheap checks, the library call with a line per round, the summary.
-    from highfidelity.cli import json_format, parse_sets, quiet_dask, show_progress
-    from highfidelity.inputs import InputLaw
+    from highfidelity.cli import cli_input_law, json_format, quiet_dask, show_progress
     from highfidelity.params import check_number
     from highfidelity.vehicle.presets import resolve_vehicle
 
     vehicle = resolve_vehicle(args.vehicle)
-    law = InputLaw.for_vehicle(vehicle, covs=parse_sets(args.cov, option="--cov"),
-                               truncation_sigma=args.input_truncation_sigma)
+    law = cli_input_law(vehicle, args)
 
     for flag, value in (("--median-life-halfwidth", args.median_life_halfwidth),
                         ("--check-error", args.check_error)):

@@ -11,7 +11,7 @@ from pathlib import Path
 from ..inputs import MAX_TRUNCATION_SIGMA, TRUNCATION_SIGMA
 from ..params import ParameterError
 from ..runs.design import design_coverage, make_design, save_design
-from .program import add_vehicle_arg, integer, json_format, parse_sets, print_json
+from .program import add_vehicle_arg, integer, json_format, print_json
 
 __all__ = ["register"]
 
@@ -32,13 +32,11 @@ def _check_out(out) -> None:
 
 
 def _cmd_design(args) -> int:
-    from ..inputs import InputLaw
-    from .program import cli_vehicle
+    from .program import cli_input_law, cli_vehicle
 
     vehicle = cli_vehicle(args.vehicle)
     _check_out(args.out)
-    covs = {k: v for k, v in parse_sets(args.cov, option="--cov").items()}
-    law = InputLaw.for_vehicle(vehicle, covs=covs, truncation_sigma=args.input_truncation_sigma)
+    law = cli_input_law(vehicle, args)
     df = make_design(vehicle, args.n, method=args.method, seed=args.seed, sigma=args.sigma,
                      spread=args.spread, include_nominal=not args.no_nominal, law=law)
     path = save_design(df, args.out)

@@ -334,7 +334,8 @@ def _add_adapt_args(p: argparse.ArgumentParser) -> None:
 
 def _cmd_adapt(args) -> int:
     # Long: the command's sequence: cheap checks, the library call with a line per round, the summary.
-    from highfidelity.cli import cli_input_law, json_format, quiet_dask, show_progress
+    from highfidelity.cli import json_format, quiet_dask, show_progress
+    from highfidelity.cli.design import cli_input_law
     from highfidelity.params import check_number
     from highfidelity.vehicle.presets import resolve_vehicle
 

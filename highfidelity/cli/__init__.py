@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from .program import (DISTRIBUTION, KERNEL_MODULES, PACKAGES, QUIET_LOGGERS, Parser,
                       add_common_options, add_contact_model_arg, add_model_dir_arg,
-                      add_solver_run_args, add_turnout_arg, add_vehicle_arg, add_vehicle_args, add_version_option, cli_input_law,
-                      cli_vehicle,
+                      add_solver_run_args, add_turnout_arg, add_vehicle_arg, add_vehicle_args, add_version_option, cli_vehicle,
                       command_line,
                       announce_compilation, foreign_package, integer, json_format,
                       parse_model_args, parse_sets, print_json, progress_bar, quiet_dask,
@@ -23,7 +22,7 @@ __all__ = ["register", "Parser", "PACKAGES", "DISTRIBUTION", "foreign_package",
            "add_common_options", "json_format", "print_json", "parse_sets", "add_vehicle_args",
            "add_vehicle_arg", "parse_model_args", "cli_vehicle", "add_solver_run_args", "add_turnout_arg", "add_contact_model_arg",
            "integer", "version_text", "add_version_option", "add_model_dir_arg", "KERNEL_MODULES",
-           "uncached_kernel_modules", "announce_compilation", "command_line", "cli_input_law"]
+           "uncached_kernel_modules", "announce_compilation", "command_line"]
 
 
 def register(sub) -> None:

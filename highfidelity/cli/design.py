@@ -11,9 +11,28 @@ from pathlib import Path
 from ..inputs import MAX_TRUNCATION_SIGMA, TRUNCATION_SIGMA
 from ..params import ParameterError
 from ..runs.design import design_coverage, make_design, save_design
-from .program import add_vehicle_arg, integer, json_format, print_json
+from .program import add_vehicle_arg, integer, json_format, parse_sets, print_json
 
-__all__ = ["register"]
+__all__ = ["register", "cli_input_law"]
+
+
+def cli_input_law(vehicle, args):
+    """The input law of ``--cov NAME=COV`` and ``--input-truncation-sigma`` (``frog design``,
+    ``frog adapt``), its refusals under those options' names (the law itself names them
+    ``inputs.NAME.cov`` and ``inputs.truncation_sigma``, as a study file's keys)."""
+    from ..inputs import InputLaw
+
+    covs = parse_sets(args.cov, option="--cov")
+    try:
+        return InputLaw.for_vehicle(vehicle, covs=covs, truncation_sigma=args.input_truncation_sigma)
+    except ParameterError as exc:
+        text = str(exc)
+        if text.startswith("inputs.truncation_sigma"):
+            text = "--input-truncation-sigma" + text[len("inputs.truncation_sigma"):]
+        elif text.startswith("inputs."):
+            name, _, rest = text[len("inputs."):].partition(":")
+            text = f"--cov {name.removesuffix('.cov')}:{rest}"
+        raise ParameterError(text) from None
 
 
 def _check_out(out) -> None:
@@ -32,7 +51,7 @@ def _check_out(out) -> None:
 
 
 def _cmd_design(args) -> int:
-    from .program import cli_input_law, cli_vehicle
+    from .program import cli_vehicle
 
     vehicle = cli_vehicle(args.vehicle)
     _check_out(args.out)

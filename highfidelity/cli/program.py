@@ -20,7 +20,7 @@ __all__ = ["Parser", "PACKAGES", "DISTRIBUTION", "foreign_package", "QUIET_LOGGE
            "add_vehicle_arg", "VEHICLE_HELP", "parse_model_args", "cli_vehicle",
            "add_turnout_arg", "add_contact_model_arg", "integer", "version_text",
            "add_version_option", "add_model_dir_arg", "KERNEL_MODULES", "command_line",
-           "uncached_kernel_modules", "announce_compilation", "cli_input_law"]
+           "uncached_kernel_modules", "announce_compilation"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -446,25 +446,6 @@ def parse_sets(items: list[str] | None, *, option: str = "--set") -> dict[str, f
         except ValueError:
             raise ParameterError(f"{option} {name}: expected a number, got {value!r}") from None
     return out
-
-
-def cli_input_law(vehicle, args):
-    """The input law of ``--cov NAME=COV`` and ``--input-truncation-sigma`` (``frog design``,
-    ``frog adapt``), its refusals under those options' names (the law itself names them
-    ``inputs.NAME.cov`` and ``inputs.truncation_sigma``, as a study file's keys)."""
-    from ..inputs import InputLaw
-
-    covs = parse_sets(args.cov, option="--cov")
-    try:
-        return InputLaw.for_vehicle(vehicle, covs=covs, truncation_sigma=args.input_truncation_sigma)
-    except ParameterError as exc:
-        text = str(exc)
-        if text.startswith("inputs.truncation_sigma"):
-            text = "--input-truncation-sigma" + text[len("inputs.truncation_sigma"):]
-        elif text.startswith("inputs."):
-            name, _, rest = text[len("inputs."):].partition(":")
-            text = f"--cov {name.removesuffix('.cov')}:{rest}"
-        raise ParameterError(text) from None
 
 
 #: ``--vehicle``'s help: what a vehicle may be given as.

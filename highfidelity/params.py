@@ -159,6 +159,13 @@ def atomic_open(path: str | Path, mode: str = "wb", *, sync_dir: bool = False):
             os.close(fd)
 
 
+def _first_existing(path: Path) -> Path:
+    """``path`` or the nearest of its parents that exists."""
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
 def output_directory(path: str | Path, what: str = "--out", *, make: bool = True) -> Path:
     """``path`` as a directory to write into, made with its parents (``make=False``: only
     checked, before the work that fills it); a path that is a file, lies below one, or
@@ -167,9 +174,7 @@ def output_directory(path: str | Path, what: str = "--out", *, make: bool = True
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ParameterError(f"{what} {path}: exists and is not a directory")
-    up = path
-    while not up.exists() and up != up.parent:
-        up = up.parent
+    up = _first_existing(path)
     if not up.is_dir():
         raise ParameterError(f"{what} {path}: {up} is not a directory")
     if make:
@@ -181,18 +186,20 @@ def output_directory(path: str | Path, what: str = "--out", *, make: bool = True
     return path
 
 
-def output_file(path: str | Path, what: str = "--out", *, suffix: str | None = None) -> Path:
-    """``path`` as a file to (over)write: not a directory, its directory existing, and
-    ending in ``suffix`` (e.g. ``.parquet``) where one is given → else one-line
-    ParameterError naming ``what``."""
+def output_file(path: str | Path, what: str = "--out", *, suffix: str | None = None,
+                parents: bool = False) -> Path:
+    """``path`` as a file to (over)write: not a directory, its directory existing (with
+    ``parents``: or to be made by the writer, below directories that are), and ending in
+    ``suffix`` (e.g. ``.parquet``) where one is given → else one-line ParameterError
+    naming ``what``."""
     path = Path(path)
     if suffix is not None and path.suffix.lower() != suffix:
         raise ParameterError(f"{what} {path}: expected a {suffix} file name")
     if path.is_dir():
         raise ParameterError(f"{what} {path}: is a directory (expected a file name)")
-    parent = path.parent
-    if not parent.is_dir():
-        why = f"{parent} is not a directory" if parent.exists() else f"directory {parent} does not exist"
+    up = _first_existing(path.parent) if parents else path.parent
+    if not up.is_dir():
+        why = f"{up} is not a directory" if up.exists() else f"directory {up} does not exist"
         raise ParameterError(f"{what} {path}: {why}")
     return path
 

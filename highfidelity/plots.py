@@ -215,12 +215,10 @@ def plot_static(result, path: str | Path) -> Path:
     a1.grid(alpha=0.3)
     xs, ss = result.stress_line()  # sections and load points: the max lies on it
     a2.plot(xs, ss * 1e-6, "-", lw=0.9)
-    on_rail = [(float(x), float(sig)) for (r, x, _), sig
-               in zip(result.loads, result.load_point_stress_pa) if r == result.rail]
     a2.plot(result.sections_m, np.asarray(result.stress_pa) * 1e-6, "o", ms=2)
-    if on_rail:
-        a2.plot([x for x, _ in on_rail], [v * 1e-6 for _, v in on_rail], "v", ms=5,
-                color="C3", label="under a wheel load")
+    lx, ls = result.load_points()
+    if lx.size:
+        a2.plot(lx, ls * 1e-6, "v", ms=5, color="C3", label="under a wheel load")
         a2.legend(fontsize=8)
     max_pa, max_x = result.max_stress()
     a2.annotate(f"max {max_pa * 1e-6:.1f} MPa at x = {max_x:.3f} m", (max_x, max_pa * 1e-6),

@@ -52,7 +52,7 @@ from .engine import run_life_analysis
 from .sn import LifeSettings, TrafficMix
 
 __all__ = ["DEFAULT_TRAFFIC", "default_model_dir", "life_query", "load_models",
-           "INTERVAL_SAMPLES", "DEFAULT_SAMPLES", "LIFE_FORMAT"]
+           "INTERVAL_SAMPLES", "DEFAULT_SAMPLES", "LIFE_FORMAT", "SAMPLES_RANGE", "check_samples"]
 
 #: ``format`` of the JSON of ``frog life`` (layout in docs/output_formats.md, "JSON layouts").
 LIFE_FORMAT = "frog-fatigue/life/2"  # 2: a probability never observed is null + its upper bound
@@ -60,6 +60,13 @@ LIFE_FORMAT = "frog-fatigue/life/2"  # 2: a probability never observed is null +
 DEFAULT_TRAFFIC = "passenger=640,freight=1500"
 #: The samples per vehicle a life query takes (``--samples``, ``samples=``).
 SAMPLES_RANGE = (1000, 1e9)
+
+
+def check_samples(samples, field: str = "samples") -> int:
+    """A life query's samples per vehicle, checked (one line naming ``field``: the API's
+    ``samples``, the command line's ``--samples``)."""
+    return int(check_number(field, samples, *SAMPLES_RANGE, integer=True))
+
 #: Samples per vehicle of ``frog life`` by default.
 DEFAULT_SAMPLES = 200_000
 #: Samples of the surrogate-uncertainty intervals (per member for the min–max).
@@ -220,7 +227,7 @@ def life_query(
     """
     t0 = time.perf_counter()
     st = settings or LifeSettings()
-    n = int(check_number("samples", samples, *SAMPLES_RANGE, integer=True))
+    n = check_samples(samples)
     seed = int(check_number("--seed", seed, 0, 2**63 - 1, integer=True))
     tm = traffic if isinstance(traffic, TrafficMix) else TrafficMix.parse(traffic or DEFAULT_TRAFFIC)
     vehicles = select_vehicles(vehicle, tm)

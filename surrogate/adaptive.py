@@ -306,7 +306,7 @@ def adaptive_design(vehicle, out_dir: str | Path, *, law=None, initial: int = 64
                     workers: int | None = None, settings=None, turnout=None,
                     cycle_floor_mpa: float = 1.0, config=None,
                     progress: Callable[[dict], Any] | None = None, bars: bool = False,
-                    command: str | None = None) -> AdaptiveResult:
+                    command: str | None = None, where: str = "adaptive") -> AdaptiveResult:
     # Long: the checks of every setting before anything is written, then the round loop's three steps and the final model.
     """Run an adaptive design for ``vehicle`` into ``out_dir`` (module notes); resumable.
 
@@ -344,6 +344,8 @@ def adaptive_design(vehicle, out_dir: str | Path, *, law=None, initial: int = 64
     progress : ``progress(event)`` is told every step (a dict: ``round``, ``stage``, …)
     bars : draw run_design's progress bars on stderr
     command : recorded in the datasets' manifests
+    where : what a refused setting is named after (:func:`check_settings`: ``adaptive.KEY``,
+        or ``"--"`` for ``frog adapt``'s options, ``--check-initial``)
 
     Returns
     -------
@@ -361,7 +363,7 @@ def adaptive_design(vehicle, out_dir: str | Path, *, law=None, initial: int = 64
                        check_initial=check_initial, check=check, candidates=candidates,
                        spread=spread, ensemble=ensemble, trials=trials,
                        final_ensemble=final_ensemble, interval_level=interval_level,
-                       cycle_floor_mpa=cycle_floor_mpa)
+                       cycle_floor_mpa=cycle_floor_mpa, where=where)
     initial, batch, budget, seed = c["initial"], c["batch"], c["budget"], c["seed"]
     check_initial, check, candidates, spread = c["check_initial"], c["check"], c["candidates"], c["spread"]
     ensemble, trials, final_ensemble = c["ensemble"], c["trials"], c["final_ensemble"]

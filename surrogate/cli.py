@@ -395,15 +395,8 @@ def _run_adapt(args, vehicle, law, stop, progress, bars):
     from highfidelity.geometry.turnout import load_turnout
     from highfidelity.runs.generate import load_settings
 
-    from .adaptive import adaptive_design, check_settings
+    from .adaptive import adaptive_design
 
-    # the settings checked under the options' own names first (adaptive_design checks them
-    # again, as adaptive.KEY for a library caller)
-    check_settings(initial=args.initial, batch=args.batch, budget=args.budget, seed=args.seed,
-                   check_initial=args.check_initial, check=args.check,
-                   candidates=args.candidates, spread=args.spread, ensemble=args.ensemble,
-                   trials=args.trials, final_ensemble=args.final_ensemble,
-                   cycle_floor_mpa=args.cycle_floor_mpa, where="--")
     return adaptive_design(
         vehicle, args.out, law=law, initial=args.initial, batch=args.batch, budget=args.budget,
         stop=stop, seed=args.seed, check_initial=args.check_initial, check=args.check,
@@ -412,7 +405,7 @@ def _run_adapt(args, vehicle, law, stop, progress, bars):
         test=args.test, scheduler=args.scheduler, workers=args.workers,
         settings=load_settings(args.settings), turnout=load_turnout(args.turnout),
         cycle_floor_mpa=args.cycle_floor_mpa, progress=progress, bars=bars,
-        command=command_line("frog adapt"))
+        command=command_line("frog adapt"), where="--")  # refusals under the options' names
 
 
 # ------------------------------------------------------------------ wiring --

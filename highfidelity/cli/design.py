@@ -6,10 +6,9 @@ Command layer: imports the library and :mod:`.program`.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..inputs import MAX_TRUNCATION_SIGMA, TRUNCATION_SIGMA
-from ..params import ParameterError
+from ..params import ParameterError, output_file
 from ..runs.design import design_coverage, make_design, save_design
 from .program import add_vehicle_arg, integer, json_format, parse_sets, print_json
 
@@ -35,26 +34,11 @@ def cli_input_law(vehicle, args):
         raise ParameterError(text) from None
 
 
-def _check_out(out) -> None:
-    """``--out``: a ``.parquet`` file name, not a directory, below directories that are
-    (refused before the design is made)."""
-    out = Path(out)
-    if out.suffix.lower() != ".parquet":
-        raise ParameterError(f"--out {out}: a design is a Parquet file: the name must end in .parquet")
-    if out.is_dir():
-        raise ParameterError(f"--out {out}: is a directory (expected a .parquet file name)")
-    up = out.parent
-    while not up.exists() and up != up.parent:
-        up = up.parent
-    if not up.is_dir():
-        raise ParameterError(f"--out {out}: {up} is not a directory")
-
-
 def _cmd_design(args) -> int:
     from .program import cli_vehicle
 
     vehicle = cli_vehicle(args.vehicle)
-    _check_out(args.out)
+    output_file(args.out, "--out", suffix=".parquet", parents=True)  # before the design is made
     law = cli_input_law(vehicle, args)
     df = make_design(vehicle, args.n, method=args.method, seed=args.seed, sigma=args.sigma,
                      spread=args.spread, include_nominal=not args.no_nominal, law=law)

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from ..inputs import INPUT_NAMES, RANDOM_INPUTS, InputLaw
-from ..params import ParameterError, atomic_open, check_number, did_you_mean, output_directory
+from ..params import ParameterError, atomic_open, check_number, did_you_mean, output_file
 from ..seeds import as_generator
 from ..vehicle.case import nominal_inputs
 from ..vehicle.model import Vehicle
@@ -282,9 +282,8 @@ def save_design(df, path: str | Path, meta: dict[str, Any] | None = None) -> Pat
     table = pa.Table.from_pandas(df[["case_id", *INPUT_NAMES]], preserve_index=False)
     table = table.replace_schema_metadata({_META_KEY: json.dumps(meta, allow_nan=False).encode()})
     path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"design {path}: is a directory (expected a .parquet file name)")
-    output_directory(path.parent, f"design {path}:")
+    output_file(path, "design", parents=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as f:
         pq.write_table(table, f)
     return path

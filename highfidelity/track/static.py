@@ -69,14 +69,22 @@ class StaticResult:
         """(stress Pa, x m) of the largest rail-bottom stress on the loaded rail, over its
         output sections *and* the load points (a wheel between two sections is where the
         bending moment peaks)."""
-        xs = [float(x) for x in self.sections_m]
-        ss = [float(v) for v in self.stress_pa]
-        for (r, x, _), sig in zip(self.loads, self.load_point_stress_pa):
-            if r == self.rail:
-                xs.append(float(x))
-                ss.append(float(sig))
+        xs, ss = self._sections_and_loads()
         i = int(np.argmax(ss))
-        return ss[i], xs[i]
+        return float(ss[i]), float(xs[i])
+
+    def _sections_and_loads(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x m, stress Pa): the output sections, then the load points on the loaded rail."""
+        lx, ls = self.load_points()
+        return (np.concatenate([np.asarray(self.sections_m, float), lx]),
+                np.concatenate([np.asarray(self.stress_pa, float), ls]))
+
+    def load_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x m, stress Pa) under each load that stands on the loaded rail."""
+        on = [(float(x), float(sig)) for (r, x, _), sig
+              in zip(self.loads, self.load_point_stress_pa) if r == self.rail]
+        return (np.array([x for x, _ in on], dtype=float),
+                np.array([v for _, v in on], dtype=float))
 
     def stress_line(self) -> tuple[np.ndarray, np.ndarray]:
         """(x m, stress Pa) along the loaded rail: its output sections and the load points
@@ -84,10 +92,7 @@ class StaticResult:
         these points no load acts, so the bending moment is linear in x there and the
         polyline is the rail's stress line (up to the section's variation); its maximum is
         :meth:`max_stress`'s."""
-        on_rail = [(float(x), float(sig)) for (r, x, _), sig
-                   in zip(self.loads, self.load_point_stress_pa) if r == self.rail]
-        xs = np.concatenate([np.asarray(self.sections_m, float), [x for x, _ in on_rail]])
-        ss = np.concatenate([np.asarray(self.stress_pa, float), [v for _, v in on_rail]])
+        xs, ss = self._sections_and_loads()
         order = np.argsort(xs, kind="stable")
         return xs[order], ss[order]
 

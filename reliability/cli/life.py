@@ -63,11 +63,9 @@ def _cmd_life(args) -> int:
 
     if args.cycles is not None:
         settings = settings.replace(cycle_definition=args.cycles)
-    from highfidelity.params import check_number
+    from ..life import check_samples
 
-    from ..life import SAMPLES_RANGE
-
-    check_number("--samples", args.samples, *SAMPLES_RANGE, integer=True)  # the option's name
+    check_samples(args.samples, "--samples")  # under the option's name
     for opt, val in (("--pf-method", args.pf_method), ("--pf-samples", args.pf_samples)):
         if val is not None and args.target_years is None:
             raise ParameterError(f"{opt}: needs --target-years (the probability is P(life < target))")

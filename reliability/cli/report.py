@@ -26,11 +26,9 @@ def _cmd_report(args) -> int:
 
     if args.compare is not None and args.study is None:
         raise ParameterError("--compare: needs --study (the study compared with DIR)")
-    from highfidelity.params import check_number
+    from ..life import check_samples
 
-    from ..life import SAMPLES_RANGE
-
-    check_number("--samples", args.samples, *SAMPLES_RANGE, integer=True)  # the option's name
+    check_samples(args.samples, "--samples")  # under the option's name
     if args.pf_samples is not None:  # before any work (build_report checks it again)
         from ..failure_probability import check_pf_samples
 

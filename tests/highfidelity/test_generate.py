@@ -170,8 +170,12 @@ def test_resume_after_the_run_is_killed(tmp_path, inprocess_scheduler):
     """``frog generate --workers 2`` killed (SIGKILL to its process group: the client and
     its worker processes, like kill -9 / a crash) after two finished cases; the rerun (in
     this process, on its in-process cluster: the same ``run_design``) computes only the
-    rest, keeps the finished parts and recomputes a torn one."""
-    design = _design(tmp_path, 4, seed=13)
+    rest, keeps the finished parts and recomputes a torn one.
+
+    17 cases: a shortened passage takes ≈ 50 ms of solver, so with 5 the two workers could
+    finish the last three between the poll that saw two parts and the kill (seen once)."""
+    design = _design(tmp_path, 16, seed=13)
+    n_cases = 17
     (tmp_path / "short.toml").write_text(settings_toml())
     out = tmp_path / "out"
     argv = [sys.executable, "-c", CLI, "generate", "--design", str(design), "--out", str(out),
@@ -188,14 +192,15 @@ def test_resume_after_the_run_is_killed(tmp_path, inprocess_scheduler):
         kill_group(proc, timeout_s=20)
         log.close()
     done = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / PARTS_DIR).glob("case-*")}
-    assert 2 <= len(done) < 5 and not (out / "manifest.json").exists()
+    assert 2 <= len(done) < n_cases and not (out / "manifest.json").exists()
     # a torn/damaged part (not something the atomic writes produce) is recomputed, not loaded
     victim = sorted(done)[0]
     (out / PARTS_DIR / victim).write_bytes(b"PAR1")
     (out / PARTS_DIR / ".case-00000003.ok.parquet.999.tmp").write_bytes(b"half")
     s = run_design(design, out, scheduler=inprocess_scheduler,
                    settings=load_settings(tmp_path / "short.toml"), progress=False)
-    assert s["complete"] and s["n_skipped"] == len(done) - 1 and s["n_computed"] == 5 - len(done) + 1
+    assert (s["complete"] and s["n_skipped"] == len(done) - 1
+            and s["n_computed"] == n_cases - len(done) + 1)
     _check_complete(out, design)
     for name, stat in done.items():  # finished parts were kept, not recomputed
         if name != victim:
